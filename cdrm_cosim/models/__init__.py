@@ -1,0 +1,1 @@
+"""Controller-side robot models (screw-theory kinematics, Newton-Euler, tension allocation)."""

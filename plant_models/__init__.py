@@ -1,0 +1,1 @@
+"""Plant physics written in Python, robot description files, and the FMU generator."""
