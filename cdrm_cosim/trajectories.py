@@ -1,0 +1,40 @@
+"""Reference trajectories evaluated at a time t (s)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class QuinticTrajectory:
+    """Quintic rest-to-rest motion from ``start`` to ``end`` over ``duration`` s (paper Eq. 62).
+
+    q(t) = start + (end - start)·(10σ³ - 15σ⁴ + 6σ⁵), σ = (t - t_start)/duration clipped to
+    [0, 1]: zero velocity and acceleration at both ends; held at ``end`` afterwards.
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    duration: float
+    t_start: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.duration <= 0:
+            raise ValueError(f"duration must be > 0 s, got {self.duration}")
+        object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
+        object.__setattr__(self, "end", np.asarray(self.end, dtype=float))
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position (rad or m), velocity (/s) and acceleration (/s²) at time t (s)."""
+        sigma = (t - self.t_start) / self.duration
+        delta = self.end - self.start
+        if sigma <= 0.0 or sigma >= 1.0:
+            position = self.start if sigma <= 0.0 else self.end
+            return position.copy(), np.zeros_like(delta), np.zeros_like(delta)
+        s2 = sigma * sigma
+        shape = s2 * sigma * (10.0 - 15.0 * sigma + 6.0 * s2)
+        rate = 30.0 * s2 * (1.0 - sigma) ** 2 / self.duration
+        curvature = 60.0 * sigma * (1.0 - sigma) * (1.0 - 2.0 * sigma) / self.duration**2
+        return self.start + delta * shape, delta * rate, delta * curvature

@@ -1,0 +1,245 @@
+"""Typed, validated description of a plant for the FMU generator.
+
+A :class:`PlantDefinition` is pure data: variables (parameters, inputs,
+outputs, locals), continuous states, and the physics as C snippets.  See the
+package docstring (:mod:`plant_models.fmugen`) for the C-side conventions the
+snippets are written against.  All quantities are SI; units are given as
+strings understood by :mod:`plant_models.fmugen.units`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, replace
+from typing import Literal, Sequence
+
+from .units import parse_unit
+
+Causality = Literal["parameter", "input", "output", "local"]
+Variability = Literal["fixed", "tunable", "continuous", "discrete"]
+
+_C_IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_C_KEYWORDS = {
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double",
+    "else", "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long",
+    "register", "restrict", "return", "short", "signed", "sizeof", "static", "struct",
+    "switch", "typedef", "union", "unsigned", "void", "volatile", "while",
+}
+
+#: Name of the FMU parameter holding the maximum RK4 substep length (s).
+INTERNAL_STEP_NAME = "internal_step"
+
+_ALLOWED = {
+    "parameter": {"fixed", "tunable"},
+    "input": {"continuous", "discrete"},
+    "output": {"continuous", "discrete"},
+    "local": {"continuous", "discrete"},
+}
+
+
+class DefinitionError(ValueError):
+    """The plant definition is inconsistent (bad name, causality, size, unit...)."""
+
+
+def _check_ident(name: str, what: str) -> None:
+    if not _C_IDENT.match(name) or name in _C_KEYWORDS:
+        raise DefinitionError(
+            f"{what} name {name!r} must be a C identifier (letters, digits, '_', "
+            f"starting with a letter) and not a C keyword"
+        )
+
+
+def _starts(start: float | Sequence[float], size: int, what: str) -> tuple[float, ...]:
+    if isinstance(start, (int, float)):
+        vals = (float(start),) * size
+    else:
+        vals = tuple(float(s) for s in start)
+        if len(vals) != size:
+            raise DefinitionError(f"{what}: start has {len(vals)} values but size is {size}")
+    for v in vals:
+        if not math.isfinite(v):
+            raise DefinitionError(f"{what}: start value {v} is not finite")
+    return vals
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One FMU variable (scalar, or an array expanded to ``name[1]..name[size]``).
+
+    Attributes:
+        name: C identifier; also the FMU variable name (arrays get ``[i]`` suffixes).
+        causality: ``"parameter"``, ``"input"``, ``"output"`` or ``"local"``.
+        variability: ``"fixed"``/``"tunable"`` for parameters,
+            ``"continuous"``/``"discrete"`` otherwise.
+        unit: SI unit string (``"N"``, ``"m/s"``, ``"N.m"``, ``"kg.m2"``, ``""``
+            for dimensionless).
+        start: start value (parameters and inputs); scalar or one value per
+            element.  Ignored for outputs and locals, which are calculated.
+        description: free text, copied into modelDescription.xml.
+        size: number of elements; ``1`` means a scalar.
+        feedthrough: outputs only.  ``False``: the output depends on states
+            (and parameters) only; ``True``: it depends directly on all
+            inputs; a sequence of input names: it depends on those inputs.
+    """
+
+    name: str
+    causality: Causality
+    variability: Variability | None = None
+    unit: str = ""
+    start: float | Sequence[float] = 0.0
+    description: str = ""
+    size: int = 1
+    feedthrough: bool | Sequence[str] = False
+
+    def __post_init__(self) -> None:
+        _check_ident(self.name, "Variable")
+        if self.causality not in _ALLOWED:
+            raise DefinitionError(f"{self.name}: unknown causality {self.causality!r}")
+        if self.variability is None:
+            default = "fixed" if self.causality == "parameter" else "continuous"
+            object.__setattr__(self, "variability", default)
+        if self.variability not in _ALLOWED[self.causality]:
+            raise DefinitionError(
+                f"{self.name}: causality {self.causality!r} needs variability in "
+                f"{sorted(_ALLOWED[self.causality])}, got {self.variability!r}"
+            )
+        if not isinstance(self.size, int) or self.size < 1:
+            raise DefinitionError(f"{self.name}: size must be a positive int")
+        if self.causality != "output" and self.feedthrough not in (False, (), []):
+            raise DefinitionError(f"{self.name}: only outputs can declare feedthrough")
+        parse_unit(self.unit)  # raises on unknown units
+        object.__setattr__(self, "start", _starts(self.start, self.size, self.name))
+        if not isinstance(self.feedthrough, bool):
+            object.__setattr__(self, "feedthrough", tuple(self.feedthrough))
+
+    @property
+    def scalar_names(self) -> list[str]:
+        """FMU scalar names: ``[name]`` or ``[name[1], ..., name[size]]``."""
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+
+
+@dataclass(frozen=True)
+class State:
+    """A continuous state vector (size 1 = scalar).
+
+    States are exposed in the FMU as calculated local variables (read-only).
+    ``start`` is loaded into ``x`` before ``initialize_c`` runs, which may
+    overwrite it (e.g. computing it from parameters).
+
+    Attributes:
+        name: C identifier, also the FMU variable name.
+        size: number of elements.
+        unit: SI unit string.
+        start: initial value(s) before ``initialize_c``.
+        description: free text.
+    """
+
+    name: str
+    size: int = 1
+    unit: str = ""
+    start: float | Sequence[float] = 0.0
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        _check_ident(self.name, "State")
+        if not isinstance(self.size, int) or self.size < 1:
+            raise DefinitionError(f"state {self.name}: size must be a positive int")
+        parse_unit(self.unit)
+        object.__setattr__(self, "start", _starts(self.start, self.size, self.name))
+
+    @property
+    def scalar_names(self) -> list[str]:
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+
+
+@dataclass(frozen=True)
+class PlantDefinition:
+    """Everything needed to generate one FMI 2.0 Co-Simulation FMU.
+
+    Attributes:
+        name: model name = FMI modelIdentifier = shared library name (C identifier).
+        description: free text for modelDescription.xml.
+        variables: parameters, inputs, outputs and locals.
+        states: continuous states integrated by the FMU's fixed-step RK4.
+        derivatives_c: body of ``int plant_derivatives(...)``; must assign
+            every ``DX_*``.  Required.
+        outputs_c: body of ``int plant_outputs(...)``; must assign every
+            ``Y_*`` (and ``L_*``).
+        initialize_c: body of ``int plant_initialize(...)``; may overwrite
+            ``X_*`` from parameters.  Optional.
+        helpers_c: C code (functions, constants, ``#include``s) placed before
+            the three functions above.  Optional.
+        internal_step: default of the ``internal_step`` FMU parameter (s),
+            the maximum RK4 substep length.
+        default_step: default communication step (s) for DefaultExperiment.
+        stop_time: DefaultExperiment stopTime (s).
+        author: modelDescription author attribute.
+    """
+
+    name: str
+    description: str = ""
+    variables: tuple[Variable, ...] = ()
+    states: tuple[State, ...] = ()
+    derivatives_c: str = ""
+    outputs_c: str = ""
+    initialize_c: str = ""
+    helpers_c: str = ""
+    internal_step: float = 1e-4
+    default_step: float = 1e-3
+    stop_time: float = 1.0
+    author: str = ""
+
+    def __post_init__(self) -> None:
+        _check_ident(self.name, "Model")
+        object.__setattr__(self, "variables", tuple(self.variables))
+        object.__setattr__(self, "states", tuple(self.states))
+        if not (self.internal_step > 0 and math.isfinite(self.internal_step)):
+            raise DefinitionError("internal_step must be a positive finite number")
+        if not self.states:
+            raise DefinitionError(f"{self.name}: at least one state is required")
+        if not self.derivatives_c.strip():
+            raise DefinitionError(f"{self.name}: derivatives_c is required")
+        names = [v.name for v in self.variables] + [s.name for s in self.states]
+        names.append(INTERNAL_STEP_NAME)
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise DefinitionError(f"{self.name}: duplicate names {sorted(dup)}")
+        inputs = {v.name for v in self.variables if v.causality == "input"}
+        for v in self.variables:
+            if isinstance(v.feedthrough, tuple):
+                bad = set(v.feedthrough) - inputs
+                if bad:
+                    raise DefinitionError(f"{v.name}: feedthrough names unknown inputs {sorted(bad)}")
+
+    def by_causality(self, causality: Causality) -> list[Variable]:
+        """Variables with the given causality, in declaration order."""
+        return [v for v in self.variables if v.causality == causality]
+
+    def with_parameter_start(self, name: str, start: float | Sequence[float]) -> "PlantDefinition":
+        """Copy of this definition with a parameter's (or input's) default changed."""
+        found = False
+        new_vars = []
+        for v in self.variables:
+            if v.name == name:
+                found = True
+                v = replace(v, start=start)
+            new_vars.append(v)
+        if not found:
+            raise KeyError(name)
+        return replace(self, variables=tuple(new_vars))
+
+
+__all__ = [
+    "Causality",
+    "Variability",
+    "Variable",
+    "State",
+    "PlantDefinition",
+    "DefinitionError",
+    "INTERNAL_STEP_NAME",
+]
