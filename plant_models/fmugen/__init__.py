@@ -1,0 +1,90 @@
+"""fmugen: generate native FMI 2.0 Co-Simulation FMUs from a Python plant definition.
+
+Usage::
+
+    from plant_models.fmugen import build_fmu
+    from plant_models.fmugen.examples import mass_spring_damper
+    fmu = build_fmu(mass_spring_damper(), "fmus/")   # -> fmus/MassSpringDamper.fmu
+
+The FMU contains ``modelDescription.xml``, ``binaries/linux64/<Name>.so``,
+``sources/`` (a single compilation unit ``fmugen_fmi2.c`` plus the generated
+``fmugen_plant.h`` and the FMI 2.0 headers, so ``python -m fmpy compile``
+rebuilds it anywhere) and ``resources/content_hash.txt``.  No Python inside.
+
+C-side conventions for the snippets
+-----------------------------------
+Values live in plain ``double`` arrays:
+
+====  ==========================================  ======================
+array contents                                    macro for name ``a``
+====  ==========================================  ======================
+p     parameters (declaration order), then         ``P_a`` / ``P_a(i)``
+      ``internal_step``
+u     inputs                                       ``U_a`` / ``U_a(i)``
+x     states                                       ``X_a`` / ``X_a(i)``
+dx    state derivatives (same layout as x)         ``DX_a`` / ``DX_a(i)``
+y     outputs                                      ``Y_a`` / ``Y_a(i)``
+l     locals                                       ``L_a`` / ``L_a(i)``
+====  ==========================================  ======================
+
+Array accessors take a **0-based** index ``i`` (the FMU names are 1-based:
+``X_q(0)`` is FMU variable ``q[1]``); ``X_q_N`` is the size and
+``X_q_PTR`` a pointer to the first element (likewise for all prefixes).
+Each snippet is the body of a function (wrapped in its own ``{ }`` block, so
+local declarations are fine) with these parameters in scope::
+
+    initialize_c : int plant_initialize (double t, const double *p, const double *u,
+                                         double *x, char *msg)
+    derivatives_c: int plant_derivatives(double t, const double *p, const double *u,
+                                         const double *x, double *dx, char *msg)
+    outputs_c    : int plant_outputs    (double t, const double *p, const double *u,
+                                         const double *x, double *y, double *l, char *msg)
+
+``x`` is pre-loaded with the states' ``start`` values before
+``initialize_c`` (called at fmi2ExitInitializationMode, and when outputs are
+read during initialisation mode).  ``derivatives_c`` must assign every
+``DX_*``; ``outputs_c`` every ``Y_*``/``L_*``.  To fail, call
+``PLANT_ERROR("printf format", ...)`` which writes the message and returns
+1: the FMI call then returns fmi2Error, logs ``message (t=...)`` through the
+logger callback and the instance enters the error state (recoverable only by
+fmi2SetFMUstate or fmi2Reset).  ``helpers_c`` is pasted before these
+functions (``math.h``, ``stdio.h``, ``string.h``, ``stdlib.h`` are already
+included); make helpers ``static``.  Helper functions do not see the arrays
+unless passed (name their parameters ``p``, ``u``, ``x`` ... to reuse the
+macros).
+
+Semantics: inputs are held constant over a communication step; each
+``fmi2DoStep(t, H)`` does ``n = ceil(H/internal_step)`` classical RK4
+substeps of ``h = H/n``, checks all states for NaN/Inf after every substep and
+then evaluates ``outputs_c``.  Outputs are also recomputed on fmi2GetReal after
+any input/parameter change.  Fixed parameters are settable until
+fmi2ExitInitializationMode, tunable parameters and inputs any time.
+FMU state get/set/free and (de)serialisation copy time, parameters, inputs,
+states, outputs and the instance mode.
+"""
+
+from .build import (
+    GENERATOR_VERSION,
+    CompilerNotFoundError,
+    FMUBuildError,
+    GeneratedFMU,
+    build_fmu,
+    fmu_content_hash,
+    generate,
+)
+from .definition import INTERNAL_STEP_NAME, DefinitionError, PlantDefinition, State, Variable
+
+__all__ = [
+    "PlantDefinition",
+    "Variable",
+    "State",
+    "DefinitionError",
+    "INTERNAL_STEP_NAME",
+    "build_fmu",
+    "generate",
+    "fmu_content_hash",
+    "GeneratedFMU",
+    "CompilerNotFoundError",
+    "FMUBuildError",
+    "GENERATOR_VERSION",
+]
