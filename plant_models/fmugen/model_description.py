@@ -181,7 +181,12 @@ def model_description_xml(defn: PlantDefinition, layout: Layout | None = None, g
             f"name={quoteattr(s.name)} valueReference=\"{s.vr}\""
             f' causality="{s.causality}" variability="{s.variability}"'
         )
-        attrs += ' initial="exact"' if s.start is not None else ' initial="calculated"'
+        # FMI 2.0 table of initial: parameters "exact"; inputs take no initial
+        # attribute (only a start); outputs/locals here are "calculated".
+        if s.kind == "p":
+            attrs += ' initial="exact"'
+        elif s.kind != "u":
+            attrs += ' initial="calculated"'
         if s.description:
             attrs += f" description={quoteattr(s.description)}"
         real = "<Real"
