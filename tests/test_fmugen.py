@@ -316,6 +316,13 @@ def test_fixed_parameter_not_settable_after_init(fmu_dir):
     s.setReal([vr["m"]], [3.0])  # tunable: fine
     s.doStep(0.0, 1e-3)
     assert "fixed parameter x0" in log.text()
+    s.reset()  # back to start values; fixed parameters settable again before initialisation
+    s.setReal([vr["x0"]], [0.25])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    assert s.getReal([vr["position"]]) == [0.25]  # initial outputs visible during initialisation
+    s.exitInitializationMode()
+    assert s.getReal([vr["position"], vr["m"]]) == [0.25, 1.0]
     close_slave(s)
 
 
@@ -409,3 +416,22 @@ def test_fmpy_compile_rebuilds_binary(fmu_dir, tmp_path):
     a = simulate_fmu(str(src), stop_time=0.5, output_interval=1e-3)
     b = simulate_fmu(str(dst), stop_time=0.5, output_interval=1e-3)
     np.testing.assert_allclose(b["position"], a["position"], rtol=0, atol=1e-12)
+
+
+def test_initialize_error_fails_exit_initialization(tmp_path):
+    defn = PlantDefinition(
+        name="InitCheck",
+        variables=(Variable("a", "parameter", "fixed", "m", 1.0), Variable("ya", "output", "continuous", "m")),
+        states=(State("x", unit="m"),),
+        initialize_c='if (P_a < 0.0) PLANT_ERROR("a must be >= 0, got %g", P_a);\nX_x = sqrt(P_a);',
+        derivatives_c="DX_x = 0.0;",
+        outputs_c="Y_ya = X_x;",
+    )
+    path = build_fmu(defn, tmp_path)
+    s, vr = open_slave(path, {"a": 4.0})
+    assert s.getReal([vr["ya"], vr["x"]]) == [2.0, 2.0]
+    close_slave(s)
+    log = LogCapture()
+    with pytest.raises(FMICallException):
+        open_slave(path, {"a": -1.0}, log)
+    assert "a must be >= 0, got -1" in log.text()

@@ -57,7 +57,7 @@ def platform_dir() -> tuple[str, str]:
 def generate(defn: PlantDefinition) -> GeneratedFMU:
     """Generate modelDescription.xml and C sources; compute the content hash.
 
-    The hash is sha256 over the generator version, the XML and every source
+    The hash is sha256 over the generator version, compiler flags, the XML and every source
     file (with GUID placeholders), so it changes with any change of the
     definition that affects the FMU.  GUID and state magic derive from it.
     """
@@ -66,6 +66,7 @@ def generate(defn: PlantDefinition) -> GeneratedFMU:
     src0 = all_sources(defn, lay, GUID_PLACEHOLDER, MAGIC_PLACEHOLDER)
     h = hashlib.sha256()
     h.update(f"fmugen {GENERATOR_VERSION}\0".encode())
+    h.update((" ".join(CFLAGS) + "\0").encode())
     h.update(xml0.encode())
     for name in sorted(src0):
         h.update(f"\0{name}\0".encode())
