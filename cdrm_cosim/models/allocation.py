@@ -20,7 +20,8 @@ class AllocationResult:
     When ``status == "infeasible"``, ``failed_joint`` names the first joint (1-based, counted
     from the base; recursive method only) whose three cables could not meet the bounds and
     ``needed_range`` the (min, max) tension (N) that joint would have needed; the returned
-    tensions still produce the requested torque but violate a bound.
+    tensions still produce the requested torque but violate a bound. ``torque`` is the
+    generalised force (N·m or N) the tensions were allocated for.
     """
 
     tension: np.ndarray
@@ -29,6 +30,7 @@ class AllocationResult:
     method: str
     failed_joint: int | None = None
     needed_range: tuple[float, float] | None = None
+    torque: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -63,4 +65,5 @@ def allocate_monolithic(
         status="ok" if solved else "infeasible",
         objective=float(tension @ tension),
         method="monolithic",
+        torque=np.asarray(tau, dtype=float),
     )

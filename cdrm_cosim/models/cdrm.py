@@ -70,6 +70,13 @@ class CdrmRobot:
         self._body_inertia[0::2] = np.diag(inertia.cross_inertia)
         self._body_inertia[1::2] = np.diag(inertia.link_inertia)
         self._gravity = np.array(g.gravity)
+        f = params.friction
+        values = dict(
+            link_pitch=g.link_pitch, disc_offset=a, disc_radius=g.disc_radius,
+            hole_coefficient=f.hole_coefficient, hole_slip_speed=f.hole_slip_speed,
+            joint_viscous=f.joint_viscous, t_min=self.t_min, t_max=self.t_max,
+        )
+        self._scalars = np.array([values[name] for name in kernels.SCALARS])
         self.home_screws = np.zeros((6, self.n_dof))
         for i in range(n):
             centre = np.array([i * g.link_pitch, 0.0, 0.0])
@@ -173,14 +180,19 @@ class CdrmRobot:
         if method != "recursive":
             raise ValueError(f"unknown allocation method {method!r} (use 'recursive' or 'monolithic')")
         tension, failed, needed_min, needed_max = kernels.allocate_recursive(matrix, tau, self.t_min, self.t_max)
-        return AllocationResult(
-            tension=tension,
-            status="ok" if failed == 0 else "infeasible",
-            objective=float(tension @ tension),
-            method="recursive",
-            failed_joint=failed or None,
-            needed_range=None if failed == 0 else (float(needed_min), float(needed_max)),
+        return _recursive_result(tau, tension, failed, needed_min, needed_max)
+
+    def required_tensions(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0
+    ) -> AllocationResult:
+        """Inverse dynamics, friction-aware cable map and recursive allocation in one compiled
+        call: ``allocate(q, inverse_dynamics(q, qd, qdd, payload), qd)``, faster. The joint
+        torque τ* is in ``result.torque``."""
+        tau, tension, failed, needed_min, needed_max = kernels.required_tensions(
+            self._q(q), self._q(qd), self._q(qdd), float(payload), self._scalars, self._gravity,
+            self._body_mass, self._body_com, self._body_inertia, self.hole_angle,
         )
+        return _recursive_result(tau, tension, failed, needed_min, needed_max)
 
     # --- the paper's test motion -------------------------------------------------------------
     def reference_trajectory(self, duration: float | None = None) -> QuinticTrajectory:
@@ -189,6 +201,18 @@ class CdrmRobot:
         return QuinticTrajectory(
             np.array(motion.q_start), np.array(motion.q_end), duration or motion.duration
         )
+
+
+def _recursive_result(tau, tension, failed, needed_min, needed_max) -> AllocationResult:
+    return AllocationResult(
+        tension=tension,
+        status="ok" if failed == 0 else "infeasible",
+        objective=float(tension @ tension),
+        method="recursive",
+        failed_joint=int(failed) or None,
+        needed_range=None if failed == 0 else (float(needed_min), float(needed_max)),
+        torque=tau,
+    )
 
 
 def load_robot(name_or_path: str | Path) -> CdrmRobot:

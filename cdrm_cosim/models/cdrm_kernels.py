@@ -9,7 +9,10 @@ Conventions (all SI):
   anchor lengthens, i.e. slides towards the tip); the capstan factor at a hole with bend β is
   exp(μ β sat(v / v_s)) from the drum side to the tip side (paper Eq. 17-20, with the paper's
   velocity taken equal at every hole of a cable, as in its Eq. 19).
-Kernels take plain arrays so they compile once and are shared by every robot size.
+
+Kernels take plain arrays so they compile once and serve every robot size. 3-vectors are
+tuples (register values, no heap allocation in the inner loops); 3×3 matrices are array
+slices. Compiled code is cached on disk (numba ``cache=True``).
 """
 
 from __future__ import annotations
@@ -19,71 +22,101 @@ import math
 import numpy as np
 from numba import njit
 
-_CACHE = True
+_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+_INLINE = dict(_JIT, inline="always")
 
 
-@njit(cache=_CACHE, inline="always")
-def _rot_y(angle):
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array(((c, 0.0, s), (0.0, 1.0, 0.0), (-s, 0.0, c)))
+# --- 3-vector algebra on tuples ----------------------------------------------------------------
+@njit(**_INLINE)
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=_CACHE, inline="always")
-def _rot_z(angle):
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array(((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0)))
+@njit(**_INLINE)
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=_CACHE, inline="always")
-def _cross(a, b):
-    return np.array(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
+@njit(**_INLINE)
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(cache=_CACHE, inline="always")
+@njit(**_INLINE)
 def _dot(a, b):
-    total = 0.0
-    for i in range(a.shape[0]):
-        total += a[i] * b[i]
-    return total
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=_CACHE, inline="always")
+@njit(**_INLINE)
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**_INLINE)
 def _mv(m, v):
-    """3×3 matrix times 3-vector (explicit: BLAS calls cost more than the arithmetic)."""
-    return np.array(
-        (
-            m[0, 0] * v[0] + m[0, 1] * v[1] + m[0, 2] * v[2],
-            m[1, 0] * v[0] + m[1, 1] * v[1] + m[1, 2] * v[2],
-            m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2],
-        )
+    """3×3 matrix (array) times 3-vector."""
+    return (
+        m[0, 0] * v[0] + m[0, 1] * v[1] + m[0, 2] * v[2],
+        m[1, 0] * v[0] + m[1, 1] * v[1] + m[1, 2] * v[2],
+        m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2],
     )
 
 
-@njit(cache=_CACHE, inline="always")
+@njit(**_INLINE)
 def _mtv(m, v):
-    """Transpose of a 3×3 matrix times a 3-vector."""
-    return np.array(
-        (
-            m[0, 0] * v[0] + m[1, 0] * v[1] + m[2, 0] * v[2],
-            m[0, 1] * v[0] + m[1, 1] * v[1] + m[2, 1] * v[2],
-            m[0, 2] * v[0] + m[1, 2] * v[1] + m[2, 2] * v[2],
-        )
+    """Transposed 3×3 matrix (array) times 3-vector."""
+    return (
+        m[0, 0] * v[0] + m[1, 0] * v[1] + m[2, 0] * v[2],
+        m[0, 1] * v[0] + m[1, 1] * v[1] + m[2, 1] * v[2],
+        m[0, 2] * v[0] + m[1, 2] * v[1] + m[2, 2] * v[2],
     )
 
 
-@njit(cache=_CACHE, inline="always")
-def _mm(a, b):
-    """3×3 matrix product."""
-    out = np.empty((3, 3))
+@njit(**_INLINE)
+def _col(m, j):
+    return (m[0, j], m[1, j], m[2, j])
+
+
+@njit(**_INLINE)
+def _set_rot_y(out, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    out[0, 0], out[0, 1], out[0, 2] = c, 0.0, s
+    out[1, 0], out[1, 1], out[1, 2] = 0.0, 1.0, 0.0
+    out[2, 0], out[2, 1], out[2, 2] = -s, 0.0, c
+
+
+@njit(**_INLINE)
+def _set_rot_z(out, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    out[0, 0], out[0, 1], out[0, 2] = c, -s, 0.0
+    out[1, 0], out[1, 1], out[1, 2] = s, c, 0.0
+    out[2, 0], out[2, 1], out[2, 2] = 0.0, 0.0, 1.0
+
+
+@njit(**_INLINE)
+def _set_product(out, a, b):
     for i in range(3):
         for j in range(3):
             out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
-    return out
 
 
-@njit(cache=_CACHE)
+@njit(**_INLINE)
+def _relative_rotation(out, pitch, yaw):
+    """R_i = Rot(ŷ, pitch)·Rot(ẑ, yaw) written into ``out``."""
+    cy, sy, cz, sz = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+    out[0, 0], out[0, 1], out[0, 2] = cy * cz, -cy * sz, sy
+    out[1, 0], out[1, 1], out[1, 2] = sz, cz, 0.0
+    out[2, 0], out[2, 1], out[2, 2] = -sy * cz, sy * sz, cy
+
+
+@njit(**_INLINE)
+def _hole(disc_offset, disc_radius, angle, side):
+    """Hole position relative to the joint centre in the disc's link frame; side = ±1."""
+    return (side * disc_offset, disc_radius * math.cos(angle), disc_radius * math.sin(angle))
+
+
+# --- kinematics ---------------------------------------------------------------------------------
+@njit(**_JIT)
 def link_frames(q, n_joints, link_pitch):
     """World orientation of each link (0..N) and cross (1..N), and joint centres P_i.
 
@@ -93,149 +126,207 @@ def link_frames(q, n_joints, link_pitch):
     link_rotation = np.zeros((n_joints + 1, 3, 3))
     cross_rotation = np.zeros((n_joints + 1, 3, 3))
     joint_centre = np.zeros((n_joints + 2, 3))
-    link_rotation[0] = np.eye(3)
+    elementary = np.empty((3, 3))
+    for d in range(3):
+        link_rotation[0, d, d] = 1.0
     for i in range(1, n_joints + 1):
-        cross_rotation[i] = _mm(link_rotation[i - 1], _rot_y(q[2 * i - 2]))
-        link_rotation[i] = _mm(cross_rotation[i], _rot_z(q[2 * i - 1]))
-        joint_centre[i + 1] = joint_centre[i] + link_pitch * link_rotation[i][:, 0]
+        _set_rot_y(elementary, q[2 * i - 2])
+        _set_product(cross_rotation[i], link_rotation[i - 1], elementary)
+        _set_rot_z(elementary, q[2 * i - 1])
+        _set_product(link_rotation[i], cross_rotation[i], elementary)
+        for d in range(3):
+            joint_centre[i + 1, d] = joint_centre[i, d] + link_pitch * link_rotation[i, d, 0]
     return link_rotation, cross_rotation, joint_centre
 
 
-@njit(cache=_CACHE)
+@njit(**_JIT)
 def _screws_of_frames(link_rotation, cross_rotation, joint_centre, n_joints):
     screws = np.zeros((6, 2 * n_joints))
     for i in range(1, n_joints + 1):
-        for col, axis in ((2 * i - 2, link_rotation[i - 1][:, 1]), (2 * i - 1, cross_rotation[i][:, 2])):
-            screws[0:3, col] = axis
-            screws[3:6, col] = -_cross(axis, joint_centre[i])
+        centre = (joint_centre[i, 0], joint_centre[i, 1], joint_centre[i, 2])
+        for col, axis in ((2 * i - 2, _col(link_rotation[i - 1], 1)), (2 * i - 1, _col(cross_rotation[i], 2))):
+            moment = _cross(centre, axis)  # v = -ω × P
+            for d in range(3):
+                screws[d, col] = axis[d]
+                screws[3 + d, col] = moment[d]
     return screws
 
 
-@njit(cache=_CACHE)
+@njit(**_JIT)
 def space_screws(q, n_joints, link_pitch):
     """Current joint screws S_k = (ω_k, v_k = -ω_k × P) in {s}: the space Jacobian (6, 2N)."""
     link_rotation, cross_rotation, joint_centre = link_frames(q, n_joints, link_pitch)
     return _screws_of_frames(link_rotation, cross_rotation, joint_centre, n_joints)
 
 
-@njit(cache=_CACHE)
+@njit(**_JIT)
 def cable_lengths(q, n_joints, disc_offset, disc_radius, hole_angle, home_length):
     """L_c(q) = L_c,0 + Σ_{i≤k} (d_i,c - 2a), d_i,c = ||R_i h_p - h_d|| (paper Eq. 4-7)."""
     lengths = home_length.copy()
+    rel = np.empty((3, 3))
     for i in range(1, n_joints + 1):
-        rel = _mm(_rot_y(q[2 * i - 2]), _rot_z(q[2 * i - 1]))
+        _relative_rotation(rel, q[2 * i - 2], q[2 * i - 1])
         for c in range(3 * (i - 1), 3 * n_joints):
-            ry, rz = disc_radius * math.cos(hole_angle[c]), disc_radius * math.sin(hole_angle[c])
-            w = _mv(rel, np.array((disc_offset, ry, rz))) - np.array((-disc_offset, ry, rz))
+            h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
+            w = _sub(_mv(rel, h_p), _hole(disc_offset, disc_radius, hole_angle[c], -1.0))
             lengths[c] += math.sqrt(_dot(w, w)) - 2.0 * disc_offset
     return lengths
 
 
-@njit(cache=_CACHE)
+@njit(**_JIT)
 def cable_jacobian(q, n_joints, disc_offset, disc_radius, hole_angle):
     """J_L = ∂L/∂q (3N, 2N), differentiated analytically from the length formula (Eq. 8)."""
     jac = np.zeros((3 * n_joints, 2 * n_joints))
+    rel = np.empty((3, 3))
+    d_pitch = np.empty((3, 3))
+    d_yaw = np.empty((3, 3))
     for i in range(1, n_joints + 1):
-        ry_mat, rz_mat = _rot_y(q[2 * i - 2]), _rot_z(q[2 * i - 1])
-        cy, sy = math.cos(q[2 * i - 2]), math.sin(q[2 * i - 2])
-        cz, sz = math.cos(q[2 * i - 1]), math.sin(q[2 * i - 1])
-        d_ry = np.array(((-sy, 0.0, cy), (0.0, 0.0, 0.0), (-cy, 0.0, -sy)))
-        d_rz = np.array(((-sz, -cz, 0.0), (cz, -sz, 0.0), (0.0, 0.0, 0.0)))
-        rel = _mm(ry_mat, rz_mat)
-        d_rel_pitch = _mm(d_ry, rz_mat)
-        d_rel_yaw = _mm(ry_mat, d_rz)
+        pitch, yaw = q[2 * i - 2], q[2 * i - 1]
+        cy, sy, cz, sz = math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
+        _relative_rotation(rel, pitch, yaw)
+        # ∂R/∂pitch = Rot_y'(pitch) Rot_z(yaw), ∂R/∂yaw = Rot_y(pitch) Rot_z'(yaw)
+        d_pitch[0, 0], d_pitch[0, 1], d_pitch[0, 2] = -sy * cz, sy * sz, cy
+        d_pitch[1, 0], d_pitch[1, 1], d_pitch[1, 2] = 0.0, 0.0, 0.0
+        d_pitch[2, 0], d_pitch[2, 1], d_pitch[2, 2] = -cy * cz, cy * sz, -sy
+        d_yaw[0, 0], d_yaw[0, 1], d_yaw[0, 2] = -cy * sz, -cy * cz, 0.0
+        d_yaw[1, 0], d_yaw[1, 1], d_yaw[1, 2] = cz, -sz, 0.0
+        d_yaw[2, 0], d_yaw[2, 1], d_yaw[2, 2] = sy * sz, sy * cz, 0.0
         for c in range(3 * (i - 1), 3 * n_joints):
-            ry, rz = disc_radius * math.cos(hole_angle[c]), disc_radius * math.sin(hole_angle[c])
-            h_p = np.array((disc_offset, ry, rz))
-            w = _mv(rel, h_p) - np.array((-disc_offset, ry, rz))
+            h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
+            w = _sub(_mv(rel, h_p), _hole(disc_offset, disc_radius, hole_angle[c], -1.0))
             dist = math.sqrt(_dot(w, w))
-            jac[c, 2 * i - 2] = _dot(w, _mv(d_rel_pitch, h_p)) / dist
-            jac[c, 2 * i - 1] = _dot(w, _mv(d_rel_yaw, h_p)) / dist
+            jac[c, 2 * i - 2] = _dot(w, _mv(d_pitch, h_p)) / dist
+            jac[c, 2 * i - 1] = _dot(w, _mv(d_yaw, h_p)) / dist
     return jac
 
 
-@njit(cache=_CACHE, inline="always")
+# --- statics: the wrench route ------------------------------------------------------------------
+@njit(**_INLINE)
 def _capstan(direction_in, direction_out, friction, slide_sign):
-    """Tension ratio tip side / drum side at a hole where the cable turns from one direction
-    to the other: exp(μ β sat(v/v_s)), β the bend angle (Eq. 18-19)."""
+    """Tension ratio tip side / drum side where the cable turns from one direction to the
+    other: exp(μ β sat(v/v_s)), β the bend angle (Eq. 18-19)."""
     if friction == 0.0:
         return 1.0
     cos_bend = min(1.0, max(-1.0, _dot(direction_in, direction_out)))
     return math.exp(friction * math.acos(cos_bend) * slide_sign)
 
 
-@njit(cache=_CACHE)
-def cable_torque_matrix(
-    q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, disc_radius, hole_angle
+@njit(**_JIT)
+def _fill_cable_torque_matrix(
+    matrix, link_rotation, screws, joint_centre, slide_velocity, friction, slip_speed,
+    n_joints, disc_offset, disc_radius, hole_angle,
 ):
-    """Joint torques per unit drum tension, (2N, 3N), by the paper's wrench route (Eq. 12-24).
+    """Joint torque per unit drum tension into ``matrix`` (2N, 3N), by wrenches (Eq. 12-24).
 
     Every straight cable segment pulls the two bodies it ends on; the forces at a hole (the
     contact force, friction included through the segment tensions) become spatial wrenches
     (p × f, f) in {s}; the torque at revolute m is S_m · (sum of wrenches on the bodies after
     it), by virtual work.
     """
-    link_rotation, cross_rotation, joint_centre = link_frames(q, n_joints, link_pitch)
-    screws = _screws_of_frames(link_rotation, cross_rotation, joint_centre, n_joints)
-    matrix = np.zeros((2 * n_joints, 3 * n_joints))
-    link_wrench = np.zeros((n_joints + 1, 6))
-    segment_dir = np.zeros((n_joints + 1, 3))
-    segment_tension = np.zeros(n_joints + 1)
-    inlink_tension = np.zeros(n_joints + 1)
-    distal_hole = np.zeros((n_joints + 1, 3))
-    proximal_hole = np.zeros((n_joints + 1, 3))
     for c in range(3 * n_joints):
         k = c // 3 + 1
-        ry, rz = disc_radius * math.cos(hole_angle[c]), disc_radius * math.sin(hole_angle[c])
-        h_d = np.array((-disc_offset, ry, rz))
-        h_p = np.array((disc_offset, ry, rz))
+        h_d = _hole(disc_offset, disc_radius, hole_angle[c], -1.0)
+        h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
         slide_sign = 0.0
         if friction != 0.0:
             slide_sign = min(1.0, max(-1.0, slide_velocity[c] / slip_speed))
-        # hole positions and segment directions across joints 1..k
+        # walk from the drum to the anchor: segment i crosses joint i from the distal hole of
+        # link i-1 to the proximal hole of link i; the in-link run i is along link i's axis
+        tension = 1.0
+        incoming = (1.0, 0.0, 0.0)  # the cable reaches the base disc along the base x axis
+        # forces are found base to tip, torques need tip-to-base subtree sums: the per-link
+        # wrenches wait in the scratch rows below the torque rows
         for i in range(1, k + 1):
-            distal_hole[i] = joint_centre[i] + _mv(link_rotation[i - 1], h_d)
-            proximal_hole[i] = joint_centre[i] + _mv(link_rotation[i], h_p)
-            seg = proximal_hole[i] - distal_hole[i]
-            segment_dir[i] = seg / math.sqrt(_dot(seg, seg))
-        # tensions from the drum (unit tension) towards the anchor, through the capstan factors
-        tension = _capstan(link_rotation[0][:, 0], segment_dir[1], friction, slide_sign)
-        for i in range(1, k + 1):
-            segment_tension[i] = tension
+            centre = (joint_centre[i, 0], joint_centre[i, 1], joint_centre[i, 2])
+            distal = _add(centre, _mv(link_rotation[i - 1], h_d))
+            proximal = _add(centre, _mv(link_rotation[i], h_p))
+            seg = _sub(proximal, distal)
+            direction = _scale(1.0 / math.sqrt(_dot(seg, seg)), seg)
+            tension *= _capstan(incoming, direction, friction, slide_sign)
+            segment_tension = tension
+            # force of segment i on link i-1 at the distal hole (pull towards link i)
+            pull = _scale(segment_tension, direction)
+            if i > 1:
+                _store_wrench(matrix, c, i - 1, _cross(distal, pull), pull, n_joints)
+            # force of segment i on link i at the proximal hole (pull back towards link i-1)
+            force = _scale(-segment_tension, direction)
+            moment = _cross(proximal, force)
             if i < k:
-                axis = link_rotation[i][:, 0]
-                tension *= _capstan(segment_dir[i], axis, friction, slide_sign)
-                inlink_tension[i] = tension
-                tension *= _capstan(axis, segment_dir[i + 1], friction, slide_sign)
-        # hole forces on each link as spatial wrenches
-        for i in range(1, k + 1):
-            force_p = -segment_tension[i] * segment_dir[i]
-            if i < k:
-                axis = link_rotation[i][:, 0]
-                force_p = force_p + inlink_tension[i] * axis
-                force_d = segment_tension[i + 1] * segment_dir[i + 1] - inlink_tension[i] * axis
-                link_wrench[i, 0:3] = _cross(proximal_hole[i], force_p) + _cross(distal_hole[i + 1], force_d)
-                link_wrench[i, 3:6] = force_p + force_d
-            else:
-                link_wrench[i, 0:3] = _cross(proximal_hole[i], force_p)
-                link_wrench[i, 3:6] = force_p
-        # virtual work: torque at revolute m = S_m · (wrenches on links distal to it)
-        subtree = np.zeros(6)
+                axis = _col(link_rotation[i], 0)
+                tension *= _capstan(direction, axis, friction, slide_sign)
+                # in-link run: pulls the proximal hole forward, the distal hole back
+                run = _scale(tension, axis)
+                distal_next = _add(
+                    (joint_centre[i + 1, 0], joint_centre[i + 1, 1], joint_centre[i + 1, 2]),
+                    _mv(link_rotation[i], h_d),
+                )
+                force = _add(force, run)
+                moment = _add(moment, _cross(proximal, run))
+                back = _scale(-1.0, run)
+                force = _add(force, back)
+                moment = _add(moment, _cross(distal_next, back))
+                incoming = axis
+            _store_wrench(matrix, c, i, moment, force, n_joints)
+        # virtual work, tip to base: τ_m = S_m · (wrenches on links i..k), m ∈ joint i
+        subtree_m = (0.0, 0.0, 0.0)
+        subtree_f = (0.0, 0.0, 0.0)
         for i in range(k, 0, -1):
-            subtree += link_wrench[i]
-            matrix[2 * i - 2, c] = _dot(screws[:, 2 * i - 2], subtree)
-            matrix[2 * i - 1, c] = _dot(screws[:, 2 * i - 1], subtree)
-    return matrix
+            wm, wf = _load_wrench(matrix, c, i, n_joints)
+            subtree_m = _add(subtree_m, wm)
+            subtree_f = _add(subtree_f, wf)
+            for row in (2 * i - 2, 2 * i - 1):
+                matrix[row, c] = (
+                    screws[0, row] * subtree_m[0] + screws[1, row] * subtree_m[1] + screws[2, row] * subtree_m[2]
+                    + screws[3, row] * subtree_f[0] + screws[4, row] * subtree_f[1] + screws[5, row] * subtree_f[2]
+                )
 
 
-@njit(cache=_CACHE)
+@njit(**_INLINE)
+def _store_wrench(matrix, c, link, moment, force, n_joints):
+    """Accumulate a wrench on ``link`` for cable c in the scratch rows kept after the
+    2N torque rows (the matrix is allocated with 6N extra rows)."""
+    base = 2 * n_joints + 6 * (link - 1)
+    for d in range(3):
+        matrix[base + d, c] += moment[d]
+        matrix[base + 3 + d, c] += force[d]
+
+
+@njit(**_INLINE)
+def _load_wrench(matrix, c, link, n_joints):
+    base = 2 * n_joints + 6 * (link - 1)
+    return (
+        (matrix[base, c], matrix[base + 1, c], matrix[base + 2, c]),
+        (matrix[base + 3, c], matrix[base + 4, c], matrix[base + 5, c]),
+    )
+
+
+@njit(**_JIT)
+def cable_torque_matrix(
+    q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, disc_radius, hole_angle
+):
+    """Joint torques per unit drum tension (2N, 3N) by the paper's wrench route (Eq. 12-24)."""
+    link_rotation, cross_rotation, joint_centre = link_frames(q, n_joints, link_pitch)
+    screws = _screws_of_frames(link_rotation, cross_rotation, joint_centre, n_joints)
+    work = np.zeros((8 * n_joints, 3 * n_joints))
+    _fill_cable_torque_matrix(
+        work, link_rotation, screws, joint_centre, slide_velocity, friction, slip_speed,
+        n_joints, disc_offset, disc_radius, hole_angle,
+    )
+    return work[: 2 * n_joints]
+
+
+# --- dynamics -----------------------------------------------------------------------------------
+@njit(**_JIT)
 def inverse_dynamics(q, qd, qdd, gravity, body_mass, body_com, body_inertia, link_pitch, viscous, payload):
     """Newton-Euler in screw form (Lynch & Park §8.3; paper Eq. 25-27).
 
     Bodies 2i-1 (cross i) and 2i (link i) have frames at joint centre i; body b has mass
     ``body_mass[b]``, CoM ``body_com[b]`` and inertia about the CoM ``body_inertia[b]`` in its
-    frame. ``payload`` (kg) is a point mass at the tip of the last link. Returns
-    τ = M q̈ + C q̇ + G + F_v q̇ (N·m).
+    frame. ``payload`` (kg) is a point mass at the tip of the last link. Twists V = (ω, v) and
+    wrenches F = (m, f) in body frames:
+        V_b = Ad_{T_b,b-1} V_b-1 + A_b q̇_b,  V̇_b = Ad V̇_b-1 + ad_{V_b} A_b q̇_b + A_b q̈_b,
+        F_b = Ad^T_{T_b+1,b} F_b+1 + G_b V̇_b - ad^T_{V_b} (G_b V_b),  τ_b = A_bᵀ F_b + F_v q̇_b,
+    with V̇_0 = (0, -g). Returns τ (N·m).
     """
     n_bodies = q.shape[0]
     mass = body_mass.copy()
@@ -243,66 +334,70 @@ def inverse_dynamics(q, qd, qdd, gravity, body_mass, body_com, body_inertia, lin
     inertia = body_inertia.copy()
     if payload != 0.0:
         last = n_bodies - 1
-        tip = np.array((link_pitch, 0.0, 0.0))
         total = mass[last] + payload
-        new_com = (mass[last] * com[last] + payload * tip) / total
-        for point_mass, position in ((mass[last], com[last]), (payload, tip)):
-            r = position - new_com
-            inertia[last] += point_mass * (_dot(r, r) * np.eye(3) - np.outer(r, r))
+        new_com = np.empty(3)
+        for d in range(3):
+            new_com[d] = mass[last] * com[last, d] / total
+        new_com[0] += payload * link_pitch / total
+        for point_mass, px, py, pz in (
+            (mass[last], com[last, 0], com[last, 1], com[last, 2]), (payload, link_pitch, 0.0, 0.0)
+        ):
+            r = (px - new_com[0], py - new_com[1], pz - new_com[2])
+            rr = _dot(r, r)
+            for i in range(3):
+                for j in range(3):
+                    inertia[last, i, j] += point_mass * ((rr if i == j else 0.0) - r[i] * r[j])
         mass[last] = total
         com[last] = new_com
-    twist_w = np.zeros((n_bodies, 3))
-    twist_v = np.zeros((n_bodies, 3))
-    accel_w = np.zeros((n_bodies, 3))
-    accel_v = np.zeros((n_bodies, 3))
-    rel_rot = np.zeros((n_bodies, 3, 3))
-    rel_pos = np.zeros((n_bodies, 3))
-    axis = np.zeros((n_bodies, 3))
-    w_parent = np.zeros(3)
-    v_parent = np.zeros(3)
-    dw_parent = np.zeros(3)
-    dv_parent = -gravity
+    twists = np.empty((n_bodies, 12))  # ω, v, ω̇, v̇ per body
+    rel_rot = np.empty((n_bodies, 3, 3))
+    w_p = (0.0, 0.0, 0.0)
+    v_p = (0.0, 0.0, 0.0)
+    dw_p = (0.0, 0.0, 0.0)
+    dv_p = (-gravity[0], -gravity[1], -gravity[2])
     for b in range(n_bodies):
-        if b % 2 == 0:
-            rel_rot[b] = _rot_y(q[b])
-            axis[b, 1] = 1.0
-            if b > 0:
-                rel_pos[b, 0] = link_pitch
+        pitch_body = b % 2 == 0
+        if pitch_body:
+            _set_rot_y(rel_rot[b], q[b])
+            axis = (0.0, 1.0, 0.0)
         else:
-            rel_rot[b] = _rot_z(q[b])
-            axis[b, 2] = 1.0
+            _set_rot_z(rel_rot[b], q[b])
+            axis = (0.0, 0.0, 1.0)
+        offset = (link_pitch if (pitch_body and b > 0) else 0.0, 0.0, 0.0)
         rot = rel_rot[b]
-        p = rel_pos[b]
-        # V_b = Ad_{T_b,b-1} V_b-1 + A_b q̇_b
-        w = _mtv(rot, w_parent) + axis[b] * qd[b]
-        v = _mtv(rot, v_parent + _cross(w_parent, p))
-        # V̇_b = Ad V̇_b-1 + ad_{V_b} A_b q̇_b + A_b q̈_b
-        dw = _mtv(rot, dw_parent) + _cross(w, axis[b]) * qd[b] + axis[b] * qdd[b]
-        dv = _mtv(rot, dv_parent + _cross(dw_parent, p)) + _cross(v, axis[b]) * qd[b]
-        twist_w[b], twist_v[b], accel_w[b], accel_v[b] = w, v, dw, dv
-        w_parent, v_parent, dw_parent, dv_parent = w, v, dw, dv
-    tau = np.zeros(n_bodies)
-    moment_child = np.zeros(3)
-    force_child = np.zeros(3)
+        w = _add(_mtv(rot, w_p), _scale(qd[b], axis))
+        v = _mtv(rot, _add(v_p, _cross(w_p, offset)))
+        dw = _add(_add(_mtv(rot, dw_p), _scale(qd[b], _cross(w, axis))), _scale(qdd[b], axis))
+        dv = _add(_mtv(rot, _add(dv_p, _cross(dw_p, offset))), _scale(qd[b], _cross(v, axis)))
+        for d in range(3):
+            twists[b, d], twists[b, 3 + d], twists[b, 6 + d], twists[b, 9 + d] = w[d], v[d], dw[d], dv[d]
+        w_p, v_p, dw_p, dv_p = w, v, dw, dv
+    tau = np.empty(n_bodies)
+    moment_child = (0.0, 0.0, 0.0)
+    force_child = (0.0, 0.0, 0.0)
     for b in range(n_bodies - 1, -1, -1):
-        w, v, dw, dv = twist_w[b], twist_v[b], accel_w[b], accel_v[b]
-        c = com[b]
-        # G V and G V̇ for a body with CoM c: (I_c ω + c × h, h), h = m (v + ω × c)
-        momentum = mass[b] * (v + _cross(w, c))
-        ang_momentum = _mv(inertia[b], w) + _cross(c, momentum)
-        lin_rate = mass[b] * (dv + _cross(dw, c))
-        ang_rate = _mv(inertia[b], dw) + _cross(c, lin_rate)
-        # F_b = Ad^T F_b+1 + G V̇ - ad^T_V (G V)
-        moment = ang_rate + _cross(w, ang_momentum) + _cross(v, momentum) + moment_child
-        force = lin_rate + _cross(w, momentum) + force_child
-        tau[b] = _dot(axis[b], moment) + viscous * qd[b]
-        r, p = rel_rot[b], rel_pos[b]
-        force_child = _mv(r, force)
-        moment_child = _mv(r, moment) + _cross(p, force_child)
+        w = (twists[b, 0], twists[b, 1], twists[b, 2])
+        v = (twists[b, 3], twists[b, 4], twists[b, 5])
+        dw = (twists[b, 6], twists[b, 7], twists[b, 8])
+        dv = (twists[b, 9], twists[b, 10], twists[b, 11])
+        c = (com[b, 0], com[b, 1], com[b, 2])
+        # G V = (I_c ω + c × h, h), h = m (v + ω × c); G V̇ likewise
+        momentum = _scale(mass[b], _add(v, _cross(w, c)))
+        ang_momentum = _add(_mv(inertia[b], w), _cross(c, momentum))
+        lin_rate = _scale(mass[b], _add(dv, _cross(dw, c)))
+        ang_rate = _add(_mv(inertia[b], dw), _cross(c, lin_rate))
+        # - ad^T_V (P) = (ω × P_m + v × P_f, ω × P_f)
+        moment = _add(_add(ang_rate, _cross(w, ang_momentum)), _add(_cross(v, momentum), moment_child))
+        force = _add(_add(lin_rate, _cross(w, momentum)), force_child)
+        tau[b] = (moment[1] if b % 2 == 0 else moment[2]) + viscous * qd[b]
+        offset = (link_pitch if (b % 2 == 0 and b > 0) else 0.0, 0.0, 0.0)
+        force_child = _mv(rel_rot[b], force)
+        moment_child = _add(_mv(rel_rot[b], moment), _cross(offset, force_child))
     return tau
 
 
-@njit(cache=_CACHE, inline="always")
+# --- tension allocation -------------------------------------------------------------------------
+@njit(**_INLINE)
 def _violation(t0, null, s, t_min, t_max):
     worst = 0.0
     for j in range(3):
@@ -311,25 +406,24 @@ def _violation(t0, null, s, t_min, t_max):
     return worst
 
 
-@njit(cache=_CACHE)
-def solve_joint_tensions(block, residual, t_min, t_max):
-    """Exact solution of min Σ t_j² s.t. block·t = residual, t_min ≤ t ≤ t_max (Eq. 29-31).
+@njit(**_JIT)
+def solve_joint_tensions(row1, row2, residual0, residual1, t_min, t_max):
+    """Exact solution of min Σ t_j² s.t. [row1; row2]·t = residual, t_min ≤ t ≤ t_max (Eq. 29-31).
 
-    ``block`` is 2×3: the torque of the joint's own three cables at its two DOFs. The
-    equality leaves a line t = t0 + s·n (t0 the minimum-norm solution, n = row1 × row2);
-    the objective |t0|² + s²|n|² is minimised by the s in the bound interval nearest 0.
-    Returns (tension, feasible). When the interval is empty, s minimises the largest bound
-    violation (the equality still holds) and feasible is False.
+    The rows map the joint's own three tensions to torque at its two DOFs. The equality
+    leaves a line t = t0 + s·n (t0 the minimum-norm solution, n = row1 × row2); the
+    objective |t0|² + s²|n|² is minimised by the s of the bound interval nearest 0.
+    Returns (tension tuple, feasible). When the interval is empty, s minimises the largest
+    bound violation (the equality still holds) and feasible is False.
     """
-    row1, row2 = block[0], block[1]
     null = _cross(row1, row2)
     gram00, gram01, gram11 = _dot(row1, row1), _dot(row1, row2), _dot(row2, row2)
     det = gram00 * gram11 - gram01 * gram01
-    if det <= 1e-300:
-        return np.full(3, np.nan), False
-    y0 = (gram11 * residual[0] - gram01 * residual[1]) / det
-    y1 = (gram00 * residual[1] - gram01 * residual[0]) / det
-    t0 = y0 * row1 + y1 * row2
+    if not det > 1e-300:
+        return (np.nan, np.nan, np.nan), False
+    y0 = (gram11 * residual0 - gram01 * residual1) / det
+    y1 = (gram00 * residual1 - gram01 * residual0) / det
+    t0 = _add(_scale(y0, row1), _scale(y1, row2))
     s_low, s_high = -np.inf, np.inf
     for j in range(3):
         if null[j] > 0.0:
@@ -341,8 +435,8 @@ def solve_joint_tensions(block, residual, t_min, t_max):
         elif t0[j] < t_min or t0[j] > t_max:
             s_low, s_high = np.inf, -np.inf
     if s_low <= s_high:
-        return t0 + min(max(0.0, s_low), s_high) * null, True
-    # infeasible: minimise the worst violation; candidates are crossings of the 6 lines
+        return _add(t0, _scale(min(max(0.0, s_low), s_high), null)), True
+    # infeasible: minimise the worst violation; the optimum is at a crossing of the 6 lines
     best_s, best = 0.0, np.inf
     for j in range(3):
         for bound in (t_min, t_max):
@@ -352,38 +446,74 @@ def solve_joint_tensions(block, residual, t_min, t_max):
                 if value < best:
                     best, best_s = value, s
         for l in range(3):
-            # t_min - t_j(s) = t_l(s) - t_max
-            denom = null[j] + null[l]
+            denom = null[j] + null[l]  # t_min - t_j(s) = t_l(s) - t_max
             if denom != 0.0:
                 s = (t_min + t_max - t0[j] - t0[l]) / denom
                 value = _violation(t0, null, s, t_min, t_max)
                 if value < best:
                     best, best_s = value, s
-    return t0 + best_s * null, False
+    return _add(t0, _scale(best_s, null)), False
 
 
-@njit(cache=_CACHE)
+@njit(**_JIT)
 def allocate_recursive(torque_matrix, tau, t_min, t_max):
     """Algorithm 1: tensions joint by joint from the tip, each with its 3-cable QP.
 
     At joint k the torque of the already-solved cables of joints k+1..N (tension and hole
     contact forces, i.e. the columns of ``torque_matrix``) is removed from τ* at DOFs
     2k-1, 2k (Eq. 33-36) before joint k's own three tensions are solved (Eq. 37).
-    Returns (tension, first_failed_joint (1-based, 0 if none), needed_min, needed_max).
+    Returns (tension, first failed joint from the tip (1-based, 0 if none), needed_min,
+    needed_max).
     """
     n_joints = tau.shape[0] // 2
     tension = np.zeros(3 * n_joints)
     failed_joint = 0
     needed_min, needed_max = 0.0, 0.0
     for k in range(n_joints, 0, -1):
-        residual = tau[2 * k - 2 : 2 * k].copy()
-        for row in range(2):
-            for c in range(3 * k, 3 * n_joints):
-                residual[row] -= torque_matrix[2 * k - 2 + row, c] * tension[c]
-        block = np.ascontiguousarray(torque_matrix[2 * k - 2 : 2 * k, 3 * k - 3 : 3 * k])
-        joint_tension, feasible = solve_joint_tensions(block, residual, t_min, t_max)
-        tension[3 * k - 3 : 3 * k] = joint_tension
+        r0, r1, c0 = 2 * k - 2, 2 * k - 1, 3 * k - 3
+        residual0, residual1 = tau[r0], tau[r1]
+        for c in range(3 * k, 3 * n_joints):
+            residual0 -= torque_matrix[r0, c] * tension[c]
+            residual1 -= torque_matrix[r1, c] * tension[c]
+        row1 = (torque_matrix[r0, c0], torque_matrix[r0, c0 + 1], torque_matrix[r0, c0 + 2])
+        row2 = (torque_matrix[r1, c0], torque_matrix[r1, c0 + 1], torque_matrix[r1, c0 + 2])
+        joint_tension, feasible = solve_joint_tensions(row1, row2, residual0, residual1, t_min, t_max)
+        for j in range(3):
+            tension[c0 + j] = joint_tension[j]
         if not feasible and failed_joint == 0:
             failed_joint = k
-            needed_min, needed_max = joint_tension.min(), joint_tension.max()
+            needed_min = min(joint_tension[0], joint_tension[1], joint_tension[2])
+            needed_max = max(joint_tension[0], joint_tension[1], joint_tension[2])
     return tension, failed_joint, needed_min, needed_max
+
+
+# --- the whole inverse-dynamics chain in one call ------------------------------------------------
+#: layout of the ``scalars`` array of :func:`required_tensions`
+SCALARS = ("link_pitch", "disc_offset", "disc_radius", "hole_coefficient", "hole_slip_speed",
+           "joint_viscous", "t_min", "t_max")
+
+
+@njit(**_JIT)
+def required_tensions(q, qd, qdd, payload, scalars, gravity, body_mass, body_com, body_inertia, hole_angle):
+    """τ* = ID(q, q̇, q̈) with friction, the friction-aware cable map at the cable velocities
+    J_L q̇, and Algorithm 1 — what a controller needs per tick, in one compiled call.
+
+    Returns (τ*, tension, first failed joint or 0, needed_min, needed_max).
+    """
+    link_pitch, disc_offset, disc_radius = scalars[0], scalars[1], scalars[2]
+    friction, slip_speed, viscous, t_min, t_max = scalars[3], scalars[4], scalars[5], scalars[6], scalars[7]
+    n_joints = q.shape[0] // 2
+    tau = inverse_dynamics(q, qd, qdd, gravity, body_mass, body_com, body_inertia, link_pitch, viscous, payload)
+    if friction != 0.0:
+        jac = cable_jacobian(q, n_joints, disc_offset, disc_radius, hole_angle)
+        slide_velocity = np.zeros(3 * n_joints)
+        for c in range(3 * n_joints):
+            for m in range(2 * (c // 3 + 1)):  # J_L is block lower-triangular
+                slide_velocity[c] += jac[c, m] * qd[m]
+    else:
+        slide_velocity = np.zeros(3 * n_joints)
+    matrix = cable_torque_matrix(
+        q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, disc_radius, hole_angle
+    )
+    tension, failed, needed_min, needed_max = allocate_recursive(matrix, tau, t_min, t_max)
+    return tau, tension, failed, needed_min, needed_max
