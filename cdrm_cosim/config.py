@@ -28,6 +28,10 @@ class ConfigError(ValueError):
         super().__init__(where + reason)
 
 
+class UsageError(ValueError):
+    """A bad command-line value; the message is the one line shown to the user."""
+
+
 Check = Callable[[Any], str | None]
 
 

@@ -60,3 +60,21 @@ def test_capstan_factor_of_a_single_bend(tmp_path, cdrm8):
     reeling_in = -np.ones(3)  # dL/dt < 0, saturated
     ratio = robot.cable_torques(q, tension, reeling_in) / robot.cable_torques(q, tension)
     np.testing.assert_allclose(ratio, np.exp(-mu * bend), rtol=1e-12)
+
+
+def test_allocator_map_equals_the_hole_by_hole_wrench_route(robot, rng):
+    """The allocator's one-force-per-crossing map against the full sum of hole wrenches,
+    hole friction included, in moving states."""
+    from cdrm_cosim.models import cdrm_kernels
+
+    f, g = robot.params.friction, robot.params.geometry
+    for _ in range(10):
+        q = rng.uniform(-0.8, 0.8, robot.n_dof)
+        qd = rng.normal(0.0, 1.0, robot.n_dof)
+        by_holes = robot.cable_torque_matrix(q, robot.cable_velocities(q, qd))
+        by_crossings = cdrm_kernels.segment_torque_matrix(
+            q, qd, f.hole_coefficient, f.hole_slip_speed, robot.n_joints, g.disc_offset,
+            g.disc_radius * np.cos(robot.hole_angle), g.disc_radius * np.sin(robot.hole_angle),
+        )
+        assert np.abs(by_holes - by_crossings).max() <= 1e-12 * np.abs(by_holes).max()
+        assert not np.allclose(by_holes, robot.cable_torque_matrix(q))  # friction did act

@@ -58,6 +58,8 @@ class CdrmRobot:
         j_index = np.tile(np.arange(3), n)
         #: hole angle φ_kj = 2π(j-1)/3 + 2π(k-1)/(3N) (rad), MODELS.md §1
         self.hole_angle = 2 * np.pi * j_index / 3 + 2 * np.pi * (joint_of_cable - 1) / (3 * n)
+        self._hole_y = g.disc_radius * np.cos(self.hole_angle)
+        self._hole_z = g.disc_radius * np.sin(self.hole_angle)
         #: cable length at home, drum to anchor (m)
         self.home_cable_length = (
             g.drum_to_base_length + joint_of_cable * 2 * a + (joint_of_cable - 1) * (g.link_pitch - 2 * a)
@@ -72,7 +74,7 @@ class CdrmRobot:
         self._gravity = np.array(g.gravity)
         f = params.friction
         values = dict(
-            link_pitch=g.link_pitch, disc_offset=a, disc_radius=g.disc_radius,
+            link_pitch=g.link_pitch, disc_offset=a,
             hole_coefficient=f.hole_coefficient, hole_slip_speed=f.hole_slip_speed,
             joint_viscous=f.joint_viscous, t_min=self.t_min, t_max=self.t_max,
         )
@@ -113,13 +115,13 @@ class CdrmRobot:
         """Drum-to-anchor length of every cable (m), Eq. 6-7."""
         g = self.params.geometry
         return kernels.cable_lengths(
-            self._q(q), self.n_joints, g.disc_offset, g.disc_radius, self.hole_angle, self.home_cable_length
+            self._q(q), self.n_joints, g.disc_offset, self._hole_y, self._hole_z, self.home_cable_length
         )
 
     def cable_jacobian(self, q: np.ndarray) -> np.ndarray:
         """∂L/∂q (n_cables × n_dof, m/rad), analytic (Eq. 8); block lower-triangular."""
         g = self.params.geometry
-        return kernels.cable_jacobian(self._q(q), self.n_joints, g.disc_offset, g.disc_radius, self.hole_angle)
+        return kernels.cable_jacobian(self._q(q), self.n_joints, g.disc_offset, self._hole_y, self._hole_z)
 
     def cable_velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """dL/dt (m/s) = J_L(q) q̇."""
@@ -127,7 +129,8 @@ class CdrmRobot:
 
     # --- statics: tension to joint torque (Eq. 10-24) ----------------------------------------
     def cable_torque_matrix(self, q: np.ndarray, cable_velocity: np.ndarray | None = None) -> np.ndarray:
-        """Joint torque per unit drum tension (n_dof × n_cables, N·m/N) by the wrench route.
+        """Joint torque per unit drum tension (n_dof × n_cables, N·m/N) by the paper's wrench
+        route: every hole's contact force as a spatial wrench in {s}, mapped by J_sᵀ.
 
         With ``cable_velocity`` (dL/dt, m/s) and μ > 0 the hole friction is included; the
         map stays linear in the tensions because the capstan factors depend on q and the
@@ -142,7 +145,7 @@ class CdrmRobot:
                 raise ValueError(f"{self.name}: expected {self.n_cables} cable velocities, got {velocity.shape}")
         return kernels.cable_torque_matrix(
             self._q(q), velocity, mu, f.hole_slip_speed, self.n_joints,
-            g.link_pitch, g.disc_offset, g.disc_radius, self.hole_angle,
+            g.link_pitch, g.disc_offset, self._hole_y, self._hole_z,
         )
 
     def cable_torques(
@@ -173,8 +176,11 @@ class CdrmRobot:
         """
         q = self._q(q)
         tau = self._q(tau)
-        velocity = None if qd is None else self.cable_velocities(q, qd)
-        matrix = self.cable_torque_matrix(q, velocity)
+        f = self.params.friction
+        matrix = kernels.segment_torque_matrix(
+            q, np.zeros(self.n_dof) if qd is None else self._q(qd), 0.0 if qd is None else f.hole_coefficient,
+            f.hole_slip_speed, self.n_joints, self.params.geometry.disc_offset, self._hole_y, self._hole_z,
+        )
         if method == "monolithic":
             return allocate_monolithic(matrix, tau, self.t_min, self.t_max)
         if method != "recursive":
@@ -190,7 +196,7 @@ class CdrmRobot:
         torque τ* is in ``result.torque``."""
         tau, tension, failed, needed_min, needed_max = kernels.required_tensions(
             self._q(q), self._q(qd), self._q(qdd), float(payload), self._scalars, self._gravity,
-            self._body_mass, self._body_com, self._body_inertia, self.hole_angle,
+            self._body_mass, self._body_com, self._body_inertia, self._hole_y, self._hole_z,
         )
         return _recursive_result(tau, tension, failed, needed_min, needed_max)
 

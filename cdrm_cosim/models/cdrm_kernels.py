@@ -109,12 +109,6 @@ def _relative_rotation(out, pitch, yaw):
     out[2, 0], out[2, 1], out[2, 2] = -sy * cz, sy * sz, cy
 
 
-@njit(**_INLINE)
-def _hole(disc_offset, disc_radius, angle, side):
-    """Hole position relative to the joint centre in the disc's link frame; side = ±1."""
-    return (side * disc_offset, disc_radius * math.cos(angle), disc_radius * math.sin(angle))
-
-
 # --- kinematics ---------------------------------------------------------------------------------
 @njit(**_JIT)
 def link_frames(q, n_joints, link_pitch):
@@ -160,23 +154,18 @@ def space_screws(q, n_joints, link_pitch):
 
 
 @njit(**_JIT)
-def cable_lengths(q, n_joints, disc_offset, disc_radius, hole_angle, home_length):
-    """L_c(q) = L_c,0 + Σ_{i≤k} (d_i,c - 2a), d_i,c = ||R_i h_p - h_d|| (paper Eq. 4-7)."""
-    lengths = home_length.copy()
-    rel = np.empty((3, 3))
-    for i in range(1, n_joints + 1):
-        _relative_rotation(rel, q[2 * i - 2], q[2 * i - 1])
-        for c in range(3 * (i - 1), 3 * n_joints):
-            h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
-            w = _sub(_mv(rel, h_p), _hole(disc_offset, disc_radius, hole_angle[c], -1.0))
-            lengths[c] += math.sqrt(_dot(w, w)) - 2.0 * disc_offset
-    return lengths
+def crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z):
+    """Where each cable crosses each universal joint it passes (paper Eq. 4-8).
 
-
-@njit(**_JIT)
-def cable_jacobian(q, n_joints, disc_offset, disc_radius, hole_angle):
-    """J_L = ∂L/∂q (3N, 2N), differentiated analytically from the length formula (Eq. 8)."""
-    jac = np.zeros((3 * n_joints, 2 * n_joints))
+    Cable c crosses joint i ≤ k(c) from the distal hole h_d = (-a, y_c, z_c) of link i-1 to
+    the proximal hole h_p = (a, y_c, z_c) of link i, in link i-1's frame at the joint centre:
+    w = R_i h_p - h_d with R_i = Rot(ŷ, q_2i-1)·Rot(ẑ, q_2i). Returns an array (5, 3N, N):
+    [0] crossing length d = |w| (m); [1], [2] ∂d/∂q_2i-1 and ∂d/∂q_2i (m/rad), analytic;
+    [3] cosine of the cable's bend at the distal hole (from link i-1's axis x̂ to w/d);
+    [4] cosine of its bend at the proximal hole (from w/d to link i's axis R_i x̂).
+    Entries with i > k(c) are zero.
+    """
+    geometry = np.zeros((5, 3 * n_joints, n_joints))
     rel = np.empty((3, 3))
     d_pitch = np.empty((3, 3))
     d_yaw = np.empty((3, 3))
@@ -191,13 +180,73 @@ def cable_jacobian(q, n_joints, disc_offset, disc_radius, hole_angle):
         d_yaw[0, 0], d_yaw[0, 1], d_yaw[0, 2] = -cy * sz, -cy * cz, 0.0
         d_yaw[1, 0], d_yaw[1, 1], d_yaw[1, 2] = cz, -sz, 0.0
         d_yaw[2, 0], d_yaw[2, 1], d_yaw[2, 2] = sy * sz, sy * cz, 0.0
+        link_axis = _col(rel, 0)
         for c in range(3 * (i - 1), 3 * n_joints):
-            h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
-            w = _sub(_mv(rel, h_p), _hole(disc_offset, disc_radius, hole_angle[c], -1.0))
+            h_p = (disc_offset, hole_y[c], hole_z[c])
+            w = _sub(_mv(rel, h_p), (-disc_offset, hole_y[c], hole_z[c]))
             dist = math.sqrt(_dot(w, w))
-            jac[c, 2 * i - 2] = _dot(w, _mv(d_pitch, h_p)) / dist
-            jac[c, 2 * i - 1] = _dot(w, _mv(d_yaw, h_p)) / dist
+            geometry[0, c, i - 1] = dist
+            geometry[1, c, i - 1] = _dot(w, _mv(d_pitch, h_p)) / dist
+            geometry[2, c, i - 1] = _dot(w, _mv(d_yaw, h_p)) / dist
+            geometry[3, c, i - 1] = w[0] / dist
+            geometry[4, c, i - 1] = _dot(w, link_axis) / dist
+    return geometry
+
+
+@njit(**_JIT)
+def cable_lengths(q, n_joints, disc_offset, hole_y, hole_z, home_length):
+    """L_c(q) = L_c,0 + Σ_{i≤k} (d_i,c - 2a) (paper Eq. 6-7)."""
+    geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
+    lengths = home_length.copy()
+    for c in range(3 * n_joints):
+        for i in range(c // 3 + 1):
+            lengths[c] += geometry[0, c, i] - 2.0 * disc_offset
+    return lengths
+
+
+@njit(**_JIT)
+def cable_jacobian(q, n_joints, disc_offset, hole_y, hole_z):
+    """J_L = ∂L/∂q (3N, 2N), differentiated analytically from the length formula (Eq. 8)."""
+    geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
+    jac = np.zeros((3 * n_joints, 2 * n_joints))
+    for c in range(3 * n_joints):
+        for i in range(c // 3 + 1):
+            jac[c, 2 * i] = geometry[1, c, i]
+            jac[c, 2 * i + 1] = geometry[2, c, i]
     return jac
+
+
+@njit(**_JIT)
+def segment_torque_matrix(q, qd, friction, slip_speed, n_joints, disc_offset, hole_y, hole_z):
+    """The wrench route reduced to one force per crossing, for the allocator (fast path).
+
+    Summed over the links distal to joint i, the hole forces of a cable cancel pairwise
+    (each straight segment pulls its two ends equally and oppositely along one line) except
+    the pull of the segment crossing joint i on link i's proximal hole. Its moment about
+    joint i's axes is -T_i ∂d_i/∂q, with T_i the segment tension after the capstan factors
+    exp(μ β sat(L̇/v_s)) of the holes between the drum and that crossing, L̇ = J_L q̇.
+    Returns (2N, 3N) joint torque per unit drum tension; equal to ``cable_torque_matrix``.
+    """
+    geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
+    matrix = np.zeros((2 * n_joints, 3 * n_joints))
+    for c in range(3 * n_joints):
+        k = c // 3 + 1
+        slide_sign = 0.0
+        if friction != 0.0:
+            velocity = 0.0
+            for i in range(k):
+                velocity += geometry[1, c, i] * qd[2 * i] + geometry[2, c, i] * qd[2 * i + 1]
+            slide_sign = min(1.0, max(-1.0, velocity / slip_speed))
+        bend_total = 0.0
+        segment_tension = 1.0
+        for i in range(k):
+            if slide_sign != 0.0:
+                bend_total += math.acos(min(1.0, max(-1.0, geometry[3, c, i])))
+                segment_tension = math.exp(friction * slide_sign * bend_total)
+                bend_total += math.acos(min(1.0, max(-1.0, geometry[4, c, i])))
+            matrix[2 * i, c] = -segment_tension * geometry[1, c, i]
+            matrix[2 * i + 1, c] = -segment_tension * geometry[2, c, i]
+    return matrix
 
 
 # --- statics: the wrench route ------------------------------------------------------------------
@@ -214,7 +263,7 @@ def _capstan(direction_in, direction_out, friction, slide_sign):
 @njit(**_JIT)
 def _fill_cable_torque_matrix(
     matrix, link_rotation, screws, joint_centre, slide_velocity, friction, slip_speed,
-    n_joints, disc_offset, disc_radius, hole_angle,
+    n_joints, disc_offset, hole_y, hole_z,
 ):
     """Joint torque per unit drum tension into ``matrix`` (2N, 3N), by wrenches (Eq. 12-24).
 
@@ -225,8 +274,8 @@ def _fill_cable_torque_matrix(
     """
     for c in range(3 * n_joints):
         k = c // 3 + 1
-        h_d = _hole(disc_offset, disc_radius, hole_angle[c], -1.0)
-        h_p = _hole(disc_offset, disc_radius, hole_angle[c], 1.0)
+        h_d = (-disc_offset, hole_y[c], hole_z[c])
+        h_p = (disc_offset, hole_y[c], hole_z[c])
         slide_sign = 0.0
         if friction != 0.0:
             slide_sign = min(1.0, max(-1.0, slide_velocity[c] / slip_speed))
@@ -301,16 +350,14 @@ def _load_wrench(matrix, c, link, n_joints):
 
 
 @njit(**_JIT)
-def cable_torque_matrix(
-    q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, disc_radius, hole_angle
-):
+def cable_torque_matrix(q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, hole_y, hole_z):
     """Joint torques per unit drum tension (2N, 3N) by the paper's wrench route (Eq. 12-24)."""
     link_rotation, cross_rotation, joint_centre = link_frames(q, n_joints, link_pitch)
     screws = _screws_of_frames(link_rotation, cross_rotation, joint_centre, n_joints)
     work = np.zeros((8 * n_joints, 3 * n_joints))
     _fill_cable_torque_matrix(
         work, link_rotation, screws, joint_centre, slide_velocity, friction, slip_speed,
-        n_joints, disc_offset, disc_radius, hole_angle,
+        n_joints, disc_offset, hole_y, hole_z,
     )
     return work[: 2 * n_joints]
 
@@ -489,31 +536,19 @@ def allocate_recursive(torque_matrix, tau, t_min, t_max):
 
 # --- the whole inverse-dynamics chain in one call ------------------------------------------------
 #: layout of the ``scalars`` array of :func:`required_tensions`
-SCALARS = ("link_pitch", "disc_offset", "disc_radius", "hole_coefficient", "hole_slip_speed",
-           "joint_viscous", "t_min", "t_max")
+SCALARS = ("link_pitch", "disc_offset", "hole_coefficient", "hole_slip_speed", "joint_viscous", "t_min", "t_max")
 
 
 @njit(**_JIT)
-def required_tensions(q, qd, qdd, payload, scalars, gravity, body_mass, body_com, body_inertia, hole_angle):
-    """τ* = ID(q, q̇, q̈) with friction, the friction-aware cable map at the cable velocities
-    J_L q̇, and Algorithm 1 — what a controller needs per tick, in one compiled call.
+def required_tensions(q, qd, qdd, payload, scalars, gravity, body_mass, body_com, body_inertia, hole_y, hole_z):
+    """τ* = ID(q, q̇, q̈) with friction, the friction-aware cable map and Algorithm 1: what a
+    controller needs per tick, in one compiled call.
 
     Returns (τ*, tension, first failed joint or 0, needed_min, needed_max).
     """
-    link_pitch, disc_offset, disc_radius = scalars[0], scalars[1], scalars[2]
-    friction, slip_speed, viscous, t_min, t_max = scalars[3], scalars[4], scalars[5], scalars[6], scalars[7]
-    n_joints = q.shape[0] // 2
+    link_pitch, disc_offset, friction, slip_speed = scalars[0], scalars[1], scalars[2], scalars[3]
+    viscous, t_min, t_max = scalars[4], scalars[5], scalars[6]
     tau = inverse_dynamics(q, qd, qdd, gravity, body_mass, body_com, body_inertia, link_pitch, viscous, payload)
-    if friction != 0.0:
-        jac = cable_jacobian(q, n_joints, disc_offset, disc_radius, hole_angle)
-        slide_velocity = np.zeros(3 * n_joints)
-        for c in range(3 * n_joints):
-            for m in range(2 * (c // 3 + 1)):  # J_L is block lower-triangular
-                slide_velocity[c] += jac[c, m] * qd[m]
-    else:
-        slide_velocity = np.zeros(3 * n_joints)
-    matrix = cable_torque_matrix(
-        q, slide_velocity, friction, slip_speed, n_joints, link_pitch, disc_offset, disc_radius, hole_angle
-    )
+    matrix = segment_torque_matrix(q, qd, friction, slip_speed, q.shape[0] // 2, disc_offset, hole_y, hole_z)
     tension, failed, needed_min, needed_max = allocate_recursive(matrix, tau, t_min, t_max)
     return tau, tension, failed, needed_min, needed_max

@@ -162,6 +162,9 @@ def _read_with_extends(path: Path, chain: tuple[Path, ...] = ()) -> dict:
 def load_parameters(name_or_path: str | Path) -> CdrmParameters:
     """Load and validate a CDRM robot file; any problem raises a one-line ConfigError."""
     path = robot_path(name_or_path)
+    if not path.exists() and path.parent == Path(str(ROBOTS_DIR)):
+        shipped = ", ".join(shipped_robot_names())
+        raise ConfigError(name_or_path, "", f"no such robot file or shipped robot (shipped: {shipped})")
     table = _read_with_extends(path, ())
     params: CdrmParameters = from_table(CdrmParameters, table, path)
     _check_consistency(params, path)

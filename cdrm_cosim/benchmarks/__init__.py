@@ -1,0 +1,10 @@
+"""Benchmarks run by ``cdrm-cosim bench TARGET``: printed tables, never pass/fail.
+
+Each module has ``add_arguments(parser)`` and ``run(args)`` returning JSON-able rows.
+"""
+
+from cdrm_cosim.benchmarks import inverse_dynamics
+
+TARGETS = {
+    "inverse-dynamics": inverse_dynamics,
+}

@@ -1,0 +1,29 @@
+"""Benchmarks, printed (never pass/fail): ``cdrm-cosim bench TARGET [options]``; see
+``cdrm-cosim bench TARGET --help`` for each target's options."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from cdrm_cosim.benchmarks import TARGETS
+
+NAME = "bench"
+HELP = "benchmarks: " + ", ".join(TARGETS)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    targets = parser.add_subparsers(dest="target", metavar="TARGET", required=True, parser_class=type(parser))
+    for name, module in TARGETS.items():
+        target = targets.add_parser(name, help=module.__doc__.splitlines()[0], description=module.__doc__)
+        module.add_arguments(target)
+        target.add_argument("--json", type=Path, help="also write the measured rows to this JSON file")
+        target.set_defaults(bench=module)
+
+
+def run(args: argparse.Namespace) -> int:
+    rows = args.bench.run(args)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=2) + "\n")
+    return 0
