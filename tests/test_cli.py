@@ -1,0 +1,66 @@
+"""The command line as a user runs it: files written, one-line errors, exit codes."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cdrm_cosim.models import cdrm
+
+
+def _cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", *args], capture_output=True, text=True, **kwargs)
+
+
+def test_version_and_help():
+    assert _cli("--version").stdout.startswith("cdrm-cosim ")
+    done = _cli("--help")
+    assert done.returncode == 0 and "inverse-dynamics" in done.stdout and "bench" in done.stdout
+
+
+def test_inverse_dynamics_writes_tensions_csv(tmp_path):
+    done = _cli("inverse-dynamics", "--robot", "cdrm8", "--duration", "2", "--rate", "100", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    table = pd.read_csv(tmp_path / "tensions.csv")
+    robot = cdrm.load_robot("cdrm8")
+    assert list(table.columns) == ["time", *robot.joint_names, *robot.cable_names]
+    assert len(table) == 201
+    np.testing.assert_allclose(table["time"].to_numpy(), np.arange(201) / 100.0)
+    # the written tensions reproduce the written joint torques through the wrench route
+    trajectory = robot.reference_trajectory(2.0)
+    for i in (0, 57, 133, 200):
+        q, qd, _ = trajectory.evaluate(table["time"][i])
+        torque = robot.cable_torques(q, table[robot.cable_names].to_numpy()[i], robot.cable_velocities(q, qd))
+        np.testing.assert_allclose(torque, table[robot.joint_names].to_numpy()[i], rtol=1e-9, atol=1e-12)
+    assert table[robot.cable_names].to_numpy().min() >= robot.t_min - 1e-9
+    metadata = json.loads((tmp_path / "tensions.json").read_text())
+    assert metadata["units"]["cable1_1"] == "N" and metadata["units"]["u1_pitch"] == "N*m"
+    assert metadata["infeasible_samples"] == 0 and metadata["status"] == "complete"
+
+
+def test_inverse_dynamics_is_reproducible(tmp_path):
+    for name in ("a", "b"):
+        assert _cli("inverse-dynamics", "--duration", "1", "--rate", "50", "--out", str(tmp_path / name)).returncode == 0
+    assert (tmp_path / "a" / "tensions.csv").read_bytes() == (tmp_path / "b" / "tensions.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["inverse-dynamics", "--rate", "0"], "--rate: must be > 0"),
+        (["inverse-dynamics", "--duration", "abc"], "not a number"),
+        (["inverse-dynamics", "--robot", "cdrm9"], "no such robot file or shipped robot"),
+        (["inverse-dynamics", "--payload", "-1"], "--payload: must be >= 0 kg"),
+        (["inverse-dynamics", "--method", "greedy"], "invalid choice: 'greedy'"),
+        (["bench", "nothing"], "invalid choice: 'nothing'"),
+        (["no-such-command"], "invalid choice"),
+    ],
+)
+def test_bad_flags_are_one_line_errors(args, fragment):
+    done = _cli(*args)
+    assert done.returncode == 2
+    assert fragment in done.stderr
+    assert done.stderr.strip().count("\n") == 0 and "Traceback" not in done.stderr
