@@ -4,6 +4,7 @@ allocation, (b) the same with the monolithic piqp QP, (c) ``pinocchio.rnea`` alo
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -27,6 +28,9 @@ def bench_inverse_dynamics(robot_names: list[str], calls: int) -> list[dict]:
         robot = cdrm.load_robot(name)
         trajectory = robot.reference_trajectory()
         states = [trajectory.evaluate(t) for t in rng.uniform(0.0, trajectory.duration, 200)]
+        frictionless = cdrm.CdrmRobot(
+            replace(robot.params, friction=replace(robot.params.friction, hole_coefficient=0.0)), robot.source
+        )
         model = build_model(robot)
         data = model.createData()
 
@@ -35,6 +39,7 @@ def bench_inverse_dynamics(robot_names: list[str], calls: int) -> list[dict]:
 
         timings = {
             "recursive": time_calls(robot.required_tensions, states, calls),
+            "recursive_no_hole_friction": time_calls(frictionless.required_tensions, states, calls),
             "monolithic": time_calls(monolithic, states, max(200, calls // 10)),
             "pinocchio_rnea": time_calls(lambda q, qd, qdd: pin.rnea(model, data, q, qd, qdd), states, calls),
         }
@@ -48,14 +53,13 @@ def bench_inverse_dynamics(robot_names: list[str], calls: int) -> list[dict]:
 
 def format_table(rows: list[dict]) -> str:
     lines = [
-        "| DOF | (a) recursive µs min / mean / max | (b) monolithic piqp µs min / mean / max "
-        "| (c) pinocchio.rnea µs min / mean / max | (b)/(a) |",
-        "|---:|---|---|---|---:|",
+        "| DOF | (a) recursive | (a) with μ = 0 | (b) monolithic piqp | (c) pinocchio.rnea | (b)/(a) |",
+        "|---:|---|---|---|---|---:|",
     ]
     for row in rows:
         cells = [
             f"{row[k]['min']:.1f} / {row[k]['mean']:.1f} / {row[k]['max']:.0f}"
-            for k in ("recursive", "monolithic", "pinocchio_rnea")
+            for k in ("recursive", "recursive_no_hole_friction", "monolithic", "pinocchio_rnea")
         ]
         ratio = row["monolithic"]["mean"] / row["recursive"]["mean"]
         lines.append(f"| {row['dof']} | " + " | ".join(cells) + f" | {ratio:.0f}× |")
@@ -79,7 +83,8 @@ def targets(rows: list[dict]) -> list[str]:
 
 def run(args: argparse.Namespace) -> list[dict]:
     names = [n.strip() for n in args.robots.split(",") if n.strip()]
-    print(f"inverse dynamics + cable map (hole friction on) + allocation, {args.calls} calls per row")
+    print(f"µs per call (min / mean / max), {args.calls} calls per row; (a) = inverse dynamics + cable map "
+          "(hole friction on, and off) + recursive allocation")
     rows = bench_inverse_dynamics(names, args.calls)
     print(format_table(rows))
     for note in targets(rows):

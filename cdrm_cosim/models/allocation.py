@@ -13,7 +13,7 @@ import numpy as np
 import piqp
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class AllocationResult:
     """Tensions (N) for one allocation; ``objective`` = Σ t² (N²).
 

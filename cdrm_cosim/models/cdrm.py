@@ -50,6 +50,7 @@ class CdrmRobot:
         self.n_joints = n
         self.n_dof = 2 * n
         self.n_cables = 3 * n
+        self._dof_shape = (self.n_dof,)
         self.t_min = params.tension.t_min
         self.t_max = params.tension.t_max
         self.joint_names = [f"u{i}_{axis}" for i in range(1, n + 1) for axis in ("pitch", "yaw")]
@@ -94,8 +95,9 @@ class CdrmRobot:
         return self.params.robot.name
 
     def _q(self, q: np.ndarray) -> np.ndarray:
-        q = np.ascontiguousarray(q, dtype=float)
-        if q.shape != (self.n_dof,):
+        """A float64 array of n_dof joint values (the kernels do no bounds checks)."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != self._dof_shape:
             raise ValueError(f"{self.name}: expected {self.n_dof} joint values, got shape {q.shape}")
         return q
 
@@ -185,8 +187,7 @@ class CdrmRobot:
             return allocate_monolithic(matrix, tau, self.t_min, self.t_max)
         if method != "recursive":
             raise ValueError(f"unknown allocation method {method!r} (use 'recursive' or 'monolithic')")
-        tension, failed, needed_min, needed_max = kernels.allocate_recursive(matrix, tau, self.t_min, self.t_max)
-        return _recursive_result(tau, tension, failed, needed_min, needed_max)
+        return _recursive_result(tau, *kernels.allocate_recursive(matrix, tau, self.t_min, self.t_max))
 
     def required_tensions(
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0
@@ -194,11 +195,10 @@ class CdrmRobot:
         """Inverse dynamics, friction-aware cable map and recursive allocation in one compiled
         call: ``allocate(q, inverse_dynamics(q, qd, qdd, payload), qd)``, faster. The joint
         torque τ* is in ``result.torque``."""
-        tau, tension, failed, needed_min, needed_max = kernels.required_tensions(
+        return _recursive_result(*kernels.required_tensions(
             self._q(q), self._q(qd), self._q(qdd), float(payload), self._scalars, self._gravity,
             self._body_mass, self._body_com, self._body_inertia, self._hole_y, self._hole_z,
-        )
-        return _recursive_result(tau, tension, failed, needed_min, needed_max)
+        ))
 
     # --- the paper's test motion -------------------------------------------------------------
     def reference_trajectory(self, duration: float | None = None) -> QuinticTrajectory:
@@ -209,16 +209,10 @@ class CdrmRobot:
         )
 
 
-def _recursive_result(tau, tension, failed, needed_min, needed_max) -> AllocationResult:
-    return AllocationResult(
-        tension=tension,
-        status="ok" if failed == 0 else "infeasible",
-        objective=float(tension @ tension),
-        method="recursive",
-        failed_joint=int(failed) or None,
-        needed_range=None if failed == 0 else (float(needed_min), float(needed_max)),
-        torque=tau,
-    )
+def _recursive_result(tau, tension, objective, failed, needed_min, needed_max) -> AllocationResult:
+    if failed == 0:
+        return AllocationResult(tension, "ok", objective, "recursive", None, None, tau)
+    return AllocationResult(tension, "infeasible", objective, "recursive", failed, (needed_min, needed_max), tau)
 
 
 def load_robot(name_or_path: str | Path) -> CdrmRobot:

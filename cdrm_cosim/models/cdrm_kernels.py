@@ -509,8 +509,8 @@ def allocate_recursive(torque_matrix, tau, t_min, t_max):
     At joint k the torque of the already-solved cables of joints k+1..N (tension and hole
     contact forces, i.e. the columns of ``torque_matrix``) is removed from τ* at DOFs
     2k-1, 2k (Eq. 33-36) before joint k's own three tensions are solved (Eq. 37).
-    Returns (tension, first failed joint from the tip (1-based, 0 if none), needed_min,
-    needed_max).
+    Returns (tension, Σ t², first failed joint from the tip (1-based, 0 if none),
+    needed_min, needed_max).
     """
     n_joints = tau.shape[0] // 2
     tension = np.zeros(3 * n_joints)
@@ -531,7 +531,10 @@ def allocate_recursive(torque_matrix, tau, t_min, t_max):
             failed_joint = k
             needed_min = min(joint_tension[0], joint_tension[1], joint_tension[2])
             needed_max = max(joint_tension[0], joint_tension[1], joint_tension[2])
-    return tension, failed_joint, needed_min, needed_max
+    objective = 0.0
+    for c in range(3 * n_joints):
+        objective += tension[c] * tension[c]
+    return tension, objective, failed_joint, needed_min, needed_max
 
 
 # --- the whole inverse-dynamics chain in one call ------------------------------------------------
@@ -544,11 +547,11 @@ def required_tensions(q, qd, qdd, payload, scalars, gravity, body_mass, body_com
     """τ* = ID(q, q̇, q̈) with friction, the friction-aware cable map and Algorithm 1: what a
     controller needs per tick, in one compiled call.
 
-    Returns (τ*, tension, first failed joint or 0, needed_min, needed_max).
+    Returns (τ*, tension, Σ t², first failed joint or 0, needed_min, needed_max).
     """
     link_pitch, disc_offset, friction, slip_speed = scalars[0], scalars[1], scalars[2], scalars[3]
     viscous, t_min, t_max = scalars[4], scalars[5], scalars[6]
     tau = inverse_dynamics(q, qd, qdd, gravity, body_mass, body_com, body_inertia, link_pitch, viscous, payload)
     matrix = segment_torque_matrix(q, qd, friction, slip_speed, q.shape[0] // 2, disc_offset, hole_y, hole_z)
-    tension, failed, needed_min, needed_max = allocate_recursive(matrix, tau, t_min, t_max)
-    return tau, tension, failed, needed_min, needed_max
+    tension, objective, failed, needed_min, needed_max = allocate_recursive(matrix, tau, t_min, t_max)
+    return tau, tension, objective, failed, needed_min, needed_max
