@@ -1,0 +1,94 @@
+"""The block contract: the one abstraction the orchestrator knows (ARCHITECTURE.md).
+
+A block — a plant FMU or a Python controller — has named input and output ports (scalars or
+arrays of float64, SI units), parameters, a period (its sample time, integer nanoseconds) and
+a feed-through flag, and is driven by the same calls:
+
+    setup()             after construction, before the run: allocate, open files, load FMUs
+    initialize(t0)      set the initial state; outputs valid at t0 afterwards
+    (inputs written)    the orchestrator writes ``block.inputs[name][:]`` before each step
+    step(t, dt)         inputs hold values at t; afterwards the outputs hold
+                          - feed-through blocks: the values at t (computed from the inputs at t),
+                          - other blocks (FMUs, delays): the values at t + dt;
+                        the internal state advances to t + dt
+    (outputs read)      ``block.outputs[name]`` (arrays owned by the block, updated in place)
+    terminate()         release resources
+
+Ports are numpy arrays allocated once, so connections are array copies with no per-tick
+allocation. A Python block is plain numpy code behind these calls ("FMU-like").
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Port:
+    """A named signal of ``size`` float64 values in ``unit`` (SI). Array ports map to FMU
+    scalars ``name[1]..name[size]``."""
+
+    name: str
+    size: int = 1
+    unit: str = ""
+    description: str = ""
+
+    def element_names(self) -> list[str]:
+        """Column / FMU-variable names of the elements: ``name`` or ``name[1]..name[n]``."""
+        if self.size == 1:
+            return [self.name]
+        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+
+
+class Block(ABC):
+    """Base of every block. Subclasses set ``input_ports``/``output_ports`` before
+    :meth:`allocate_ports` and implement :meth:`step`."""
+
+    #: outputs at t depend on inputs at t (decides the evaluation order within a tick)
+    feedthrough: bool = True
+
+    def __init__(self, name: str, period_ns: int):
+        if period_ns <= 0:
+            raise ValueError(f"block {name!r}: period must be > 0 ns, got {period_ns}")
+        self.name = name
+        self.period_ns = int(period_ns)
+        self.input_ports: tuple[Port, ...] = ()
+        self.output_ports: tuple[Port, ...] = ()
+        self.inputs: dict[str, np.ndarray] = {}
+        self.outputs: dict[str, np.ndarray] = {}
+
+    def allocate_ports(self, inputs: tuple[Port, ...], outputs: tuple[Port, ...]) -> None:
+        """Declare the ports and allocate their value arrays (zeros)."""
+        self.input_ports, self.output_ports = tuple(inputs), tuple(outputs)
+        self.inputs = {p.name: np.zeros(p.size) for p in self.input_ports}
+        self.outputs = {p.name: np.zeros(p.size) for p in self.output_ports}
+
+    def input_port(self, name: str) -> Port | None:
+        return next((p for p in self.input_ports if p.name == name), None)
+
+    def output_port(self, name: str) -> Port | None:
+        return next((p for p in self.output_ports if p.name == name), None)
+
+    def setup(self) -> None:
+        """Acquire resources; called once before :meth:`initialize`."""
+
+    def initialize(self, t0: float) -> None:
+        """Set the initial state at time ``t0`` (s)."""
+
+    @abstractmethod
+    def step(self, t: float, dt: float) -> None:
+        """Advance from ``t`` to ``t + dt`` (s); see the module docstring for output timing."""
+
+    def set_parameter(self, name: str, value: float | np.ndarray) -> None:
+        """Change a parameter during the run (scenario events)."""
+        raise KeyError(f"block {self.name!r} has no settable parameter {name!r}")
+
+    def terminate(self) -> None:
+        """Release resources; called once at the end of a run, also after a failure."""
+
+    def describe(self) -> dict:
+        """Versions, checksums and parameters for ``run.json``."""
+        return {"type": type(self).__name__, "period_ns": self.period_ns}
