@@ -27,6 +27,7 @@ with :func:`cdrm_cosim.config.from_table` (unknown keys, types, value checks: on
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any, ClassVar
 
 from cdrm_cosim.blocks.base import Block, Port
@@ -64,6 +65,4 @@ class PythonBlock(Block):
         raise NotImplementedError
 
     def describe(self) -> dict:
-        from dataclasses import asdict
-
         return {**super().describe(), "type": self.type_name, "parameters": asdict(self.params)}
