@@ -25,6 +25,7 @@ HELPERS_C = r"""
 #define NJ @NJ@
 #define ND (2 * NJ)
 #define NC (3 * NJ)
+#ifdef P_link_pitch /* arm physics (not in the drive unit) */
 
 /* ---------- small 3-vector / 3x3 (row-major) helpers ---------- */
 static void cd_cross(const double a[3], const double b[3], double o[3])
@@ -91,6 +92,7 @@ static void cd_cable_geometry(const double *p, const double *q, const double *qd
     }
 }
 
+#ifdef P_hole_coefficient
 static double cd_acos(double c) { return acos(c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c)); }
 
 /* tau += -sum over crossings of t_segment * d(crossing length)/dq  (virtual work);
@@ -119,6 +121,7 @@ static void cd_cable_forces(const double *p, const cd_cables_t *cg, const double
         }
     }
 }
+#endif /* P_hole_coefficient */
 
 /* ---------- rigid-body chain ---------- */
 /* Body j spatial inertia about its own origin: mass m, first moment h = m*com, rotational I. */
@@ -367,6 +370,7 @@ static int cd_all_finite(const double *v, int n)
     return 1;
 }
 
+#ifdef P_axial_stiffness
 /* elastic unilateral cable: free length lam, stretch delta = L - lam, t = max(0, K delta + D ddelta)
    while taut (delta > 0), 0 when slack; K = EA / lam, D = damping_time K */
 static double cd_elastic_tension(const double *p, double L, double Ld, double lam, double lamd)
@@ -377,6 +381,8 @@ static double cd_elastic_tension(const double *p, double L, double Ld, double la
     const double t = K * delta + P_damping_time * K * (Ld - lamd);
     return t > 0.0 ? t : 0.0;
 }
+#endif /* P_axial_stiffness */
+#endif /* P_link_pitch */
 """
 
 

@@ -1,0 +1,391 @@
+"""fmugen plant definitions of the CDRM at four fidelity levels (MODELS.md §1).
+
+``plant_definitions(params, level)`` returns the :class:`~plant_models.fmugen.PlantDefinition`
+objects of one level (one FMU, or two for ``split``).  Every robot parameter becomes an FMU
+parameter whose start value comes from the robot file; the C physics lives in
+:mod:`plant_models.cdrm_plant.physics_c`.
+
+Output names are the same at every level: ``q``, ``qd``, ``qdd``, ``cable_length``,
+``cable_velocity``, ``cable_tension``, ``tip_position`` (+ ``motor_angle``,
+``motor_velocity`` where motors exist).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import textwrap
+
+from plant_models.fmugen import PlantDefinition, State, Variable
+
+from .physics_c import helpers_c
+
+LEVELS = ("joint-torque", "ideal-cable", "motor-cable", "split")
+
+#: Default RK4 substep (s) per FMU kind. See ``internal_step_note``.
+INTERNAL_STEP = {"joint-torque": 2.5e-4, "ideal-cable": 2.5e-4, "motor-cable": 2.5e-4,
+                 "split-arm": 2.5e-4, "split-drive": 1.0e-3}
+
+
+def model_name(robot_name: str, kind: str) -> str:
+    """FMU model identifier, e.g. ``cdrm8_motor_cable`` / ``cdrm8_split_arm``."""
+    base = re.sub(r"[^A-Za-z0-9_]", "_", robot_name)
+    if not base[:1].isalpha():
+        base = "r_" + base
+    return f"{base}_{kind.replace('-', '_')}"
+
+
+def _hole_angles(n_joints: int) -> list[float]:
+    """φ_kj = 2π(j-1)/3 + 2π(k-1)/(3N), cable c = 3(k-1) + (j-1)."""
+    return [2 * math.pi * j / 3 + 2 * math.pi * k / (3 * n_joints) for k in range(n_joints) for j in range(3)]
+
+
+def _arm_parameters(params) -> list[Variable]:
+    g, i, f = params.geometry, params.inertia, params.friction
+    n = params.robot.n_joints
+    nd = 2 * n
+    return [
+        Variable("link_pitch", "parameter", "fixed", "m", g.link_pitch, "Distance between universal-joint centres"),
+        Variable("disc_offset", "parameter", "fixed", "m", g.disc_offset, "a: disc distance from the nearest joint centre"),
+        Variable("disc_radius", "parameter", "fixed", "m", g.disc_radius, "r: radius of the circle of disc holes"),
+        Variable("drum_to_base_length", "parameter", "fixed", "m", g.drum_to_base_length,
+                 "Constant cable length from drum to the base disc"),
+        Variable("hole_angle", "parameter", "fixed", "rad", _hole_angles(n),
+                 "Hole angle phi of each cable in every disc plane", size=3 * n),
+        Variable("gravity", "parameter", "tunable", "m/s2", list(g.gravity), "Gravity in the base frame", size=3),
+        Variable("link_mass", "parameter", "tunable", "kg", i.link_mass, "Mass of every link"),
+        Variable("link_com_offset", "parameter", "tunable", "m", i.link_com_offset,
+                 "Link CoM distance along the link axis from its joint centre"),
+        Variable("link_inertia", "parameter", "tunable", "kg.m2", list(i.link_inertia),
+                 "Link principal inertia about its CoM (x, y, z)", size=3),
+        Variable("cross_mass", "parameter", "tunable", "kg", i.cross_mass, "Universal-joint cross mass (at the joint centre)"),
+        Variable("cross_inertia", "parameter", "tunable", "kg.m2", list(i.cross_inertia),
+                 "Cross principal inertia (x, y, z)", size=3),
+        Variable("payload_mass", "parameter", "tunable", "kg", 0.0, "Point mass at the tip (link_pitch beyond the last joint)"),
+        Variable("joint_viscous", "parameter", "tunable", "N.m.s/rad", f.joint_viscous, "Viscous joint friction F_v"),
+        Variable("q0", "parameter", "fixed", "rad", [0.0] * nd, "Initial joint angles", size=nd),
+        Variable("qd0", "parameter", "fixed", "rad/s", [0.0] * nd, "Initial joint velocities", size=nd),
+    ]
+
+
+def _hole_friction_parameters(params) -> list[Variable]:
+    f = params.friction
+    return [
+        Variable("hole_coefficient", "parameter", "tunable", "", f.hole_coefficient, "mu: capstan friction at disc holes"),
+        Variable("hole_slip_speed", "parameter", "tunable", "m/s", f.hole_slip_speed, "v_s of the saturated sign sat(Ld/v_s)"),
+    ]
+
+
+def _elastic_parameters(params) -> list[Variable]:
+    c = params.cable
+    return [
+        Variable("axial_stiffness", "parameter", "tunable", "N", c.axial_stiffness, "EA; cable stiffness K = EA / free length"),
+        Variable("damping_time", "parameter", "tunable", "s", c.damping_time, "Cable damping D = damping_time * K"),
+        Variable("t_min", "parameter", "fixed", "N", params.tension.t_min,
+                 "Pretension: every cable holds t_min at the initial pose q0"),
+    ]
+
+
+def _drive_parameters(params) -> list[Variable]:
+    d = params.drive
+    return [
+        Variable("drum_radius", "parameter", "fixed", "m", d.drum_radius, "Drum radius r_d"),
+        Variable("gear_ratio", "parameter", "fixed", "", d.gear_ratio, "Gear ratio n; payout rate = (r_d/n) * motor velocity"),
+        Variable("motor_inertia", "parameter", "tunable", "kg.m2", d.motor_inertia, "Motor + drum inertia J_m"),
+        Variable("motor_damping", "parameter", "tunable", "N.m.s/rad", d.motor_damping, "Motor viscous damping B_m"),
+        Variable("motor_torque_max", "parameter", "tunable", "N.m", d.motor_torque_max,
+                 "Motor torque saturation |tau_m| <= max"),
+    ]
+
+
+def _arm_outputs(n: int, qdd_feedthrough, tension_feedthrough) -> list[Variable]:
+    nd, nc = 2 * n, 3 * n
+    return [
+        Variable("q", "output", "continuous", "rad", description="Joint angles (u1 pitch, u1 yaw, u2 pitch, ...)", size=nd),
+        Variable("qd", "output", "continuous", "rad/s", description="Joint velocities", size=nd),
+        Variable("qdd", "output", "continuous", "rad/s2", description="Joint accelerations (plant forward dynamics)",
+                 size=nd, feedthrough=qdd_feedthrough),
+        Variable("cable_length", "output", "continuous", "m", description="Drum-to-anchor cable length L(q)", size=nc),
+        Variable("cable_velocity", "output", "continuous", "m/s", description="dL/dt = (dL/dq) qd", size=nc),
+        Variable("cable_tension", "output", "continuous", "N", description="Applied (drum-side) cable tension, >= 0",
+                 size=nc, feedthrough=tension_feedthrough),
+        Variable("tip_position", "output", "continuous", "m", description="Tip position in the base frame", size=3),
+    ]
+
+
+def _joint_states(n: int) -> list[State]:
+    return [State("joint_angle", 2 * n, "rad", 0.0, "q"), State("joint_velocity", 2 * n, "rad/s", 0.0, "qd")]
+
+
+_INIT_JOINTS = """\
+for (int i = 0; i < ND; ++i) { X_joint_angle(i) = P_q0(i); X_joint_velocity(i) = P_qd0(i); }
+if (!(P_link_mass > 0.0)) PLANT_ERROR("link_mass must be > 0 (got %g)", P_link_mass);
+if (P_cross_mass < 0.0 || P_payload_mass < 0.0) PLANT_ERROR("masses must be >= 0");
+"""
+
+_DYNAMICS = """\
+{
+    int bad = 0;
+    if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
+    if (cd_forward_dynamics(p, X_joint_angle_PTR, X_joint_velocity_PTR, tau, QDD, &bad))
+        PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
+}
+"""
+
+_GEOMETRY_OUT = """\
+for (int i = 0; i < ND; ++i) { Y_q(i) = X_joint_angle(i); Y_qd(i) = X_joint_velocity(i); }
+for (int c = 0; c < NC; ++c) { Y_cable_length(c) = cg.L[c]; Y_cable_velocity(c) = cg.Ld[c]; }
+cd_tip_position(p, X_joint_angle_PTR, Y_tip_position_PTR);
+"""
+
+
+def internal_step_note(kind: str, step: float) -> str:
+    if kind in ("motor-cable", "split-arm"):
+        why = ("the stiffest elastic-cable mode of cdrm8 is about 380 rad/s (linearised arm + motors + cables), "
+               "so h*|lambda| ~ 0.1, well inside RK4's stability region (2.8)")
+    elif kind == "split-drive":
+        why = "the drive alone is first order in velocity (pole -B_m/J_m = -20 1/s)"
+    else:
+        why = "rigid cables: the fastest dynamics are the arm's pendulum modes and hole friction"
+    return f"internal RK4 step {step:g} s ({why})"
+
+
+def _definition(name, description, kind, variables, states, initialize_c, derivatives_c, outputs_c, n) -> PlantDefinition:
+    step = INTERNAL_STEP[kind]
+    return PlantDefinition(
+        name=name,
+        description=f"{description}; {internal_step_note(kind, step)}",
+        variables=tuple(variables),
+        states=tuple(states),
+        helpers_c=helpers_c(n),
+        initialize_c=textwrap.dedent(initialize_c),
+        derivatives_c=textwrap.dedent(derivatives_c),
+        outputs_c=textwrap.dedent(outputs_c),
+        internal_step=step,
+        default_step=1e-3,
+        stop_time=1.0,
+        author="cdrm-cosim plant_models.cdrm_plant",
+    )
+
+
+def joint_torque(params) -> PlantDefinition:
+    n = params.robot.n_joints
+    variables = _arm_parameters(params) + [
+        Variable("tau", "input", "continuous", "N.m", 0.0, "Joint torques (no cables at this level)", size=2 * n),
+    ] + _arm_outputs(n, True, False)
+    deriv = "double tau[ND];\nfor (int i = 0; i < ND; ++i) { tau[i] = U_tau(i); DX_joint_angle(i) = X_joint_velocity(i); }\n"
+    deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    out = "double tau[ND];\ncd_cables_t cg;\nfor (int i = 0; i < ND; ++i) tau[i] = U_tau(i);\n"
+    out += "cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);\n" + _GEOMETRY_OUT
+    out += "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = 0.0;\n"
+    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    return _definition(model_name(params.robot.name, "joint-torque"),
+                       f"{params.robot.name} CDRM, joint-torque level: inputs tau, rigid body chain (CRBA + RNEA), "
+                       "no cables (cable_tension = 0, cable_length kinematic)",
+                       "joint-torque", variables, _joint_states(n), _INIT_JOINTS, deriv, out, n)
+
+
+_TENSION_FORCES = """\
+double tau[ND];
+for (int i = 0; i < ND; ++i) tau[i] = 0.0;
+cd_cable_forces(p, &cg, t, tau);
+"""
+
+
+def ideal_cable(params) -> PlantDefinition:
+    n = params.robot.n_joints
+    variables = (_arm_parameters(params) + _hole_friction_parameters(params) + [
+        Variable("tension", "input", "continuous", "N", 0.0,
+                 "Drum-side cable tensions (rigid cables; negative values are applied as 0)", size=3 * n),
+    ] + _arm_outputs(n, True, True))
+    common = """\
+    cd_cables_t cg;
+    double t[NC];
+    for (int c = 0; c < NC; ++c) {
+        if (!isfinite(U_tension(c))) PLANT_ERROR("tension[%d] is not finite", c + 1);
+        t[c] = U_tension(c) > 0.0 ? U_tension(c) : 0.0;
+    }
+    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    """
+    common = textwrap.dedent(common) + _TENSION_FORCES
+    deriv = common + "for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);\n"
+    deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
+    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    return _definition(model_name(params.robot.name, "ideal-cable"),
+                       f"{params.robot.name} CDRM, ideal-cable level: inputs drum-side tensions, rigid cables, "
+                       "capstan hole friction, cable forces by virtual work on the segment lengths",
+                       "ideal-cable", variables, _joint_states(n), _INIT_JOINTS, deriv, out, n)
+
+
+_INIT_FREE_LENGTH = """\
+if (!(P_axial_stiffness > 0.0)) PLANT_ERROR("axial_stiffness must be > 0 (got %g)", P_axial_stiffness);
+if (P_t_min < 0.0) PLANT_ERROR("t_min must be >= 0 (got %g)", P_t_min);
+{
+    cd_cables_t cg;
+    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    /* t_min = (EA / lam0) (L(q0) - lam0)  ->  lam0 = EA L / (EA + t_min) */
+    for (int c = 0; c < NC; ++c)
+        X_cable_free_length0(c) = P_axial_stiffness * cg.L[c] / (P_axial_stiffness + P_t_min);
+}
+"""
+
+
+def _free_length_state(n: int) -> State:
+    return State("cable_free_length0", 3 * n, "m", 1.0,
+                 "Free cable length lambda0 at zero payout, set at initialisation for pretension t_min")
+
+
+def motor_cable(params) -> PlantDefinition:
+    n = params.robot.n_joints
+    nc = 3 * n
+    variables = (_arm_parameters(params) + _hole_friction_parameters(params) + _elastic_parameters(params)
+                 + _drive_parameters(params) + [
+                     Variable("motor_torque", "input", "continuous", "N.m", 0.0,
+                              "Motor torques (saturated at +-motor_torque_max)", size=nc),
+                 ] + _arm_outputs(n, False, False) + [
+                     Variable("motor_angle", "output", "continuous", "rad",
+                              description="Motor angles (positive winds the cable in)", size=nc),
+                     Variable("motor_velocity", "output", "continuous", "rad/s", description="Motor velocities", size=nc),
+                 ])
+    states = _joint_states(n) + [
+        State("motor_angle_state", nc, "rad", 0.0, "Motor angle theta_m"),
+        State("motor_velocity_state", nc, "rad/s", 0.0, "Motor velocity"),
+        _free_length_state(n),
+    ]
+    init = _INIT_JOINTS + """\
+if (!(P_drum_radius > 0.0 && P_gear_ratio > 0.0)) PLANT_ERROR("drum_radius and gear_ratio must be > 0");
+if (!(P_motor_inertia > 0.0)) PLANT_ERROR("motor_inertia must be > 0 (got %g)", P_motor_inertia);
+""" + _INIT_FREE_LENGTH
+    common = """\
+    cd_cables_t cg;
+    double t[NC];
+    const double kt = P_drum_radius / P_gear_ratio;
+    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    for (int c = 0; c < NC; ++c) {
+        const double lam = X_cable_free_length0(c) - kt * X_motor_angle_state(c);
+        if (!(lam > 0.0)) PLANT_ERROR("cable %d: free length %g m <= 0 (wound in beyond its length)", c + 1, lam);
+        t[c] = cd_elastic_tension(p, cg.L[c], cg.Ld[c], lam, -kt * X_motor_velocity_state(c));
+    }
+    """
+    common = textwrap.dedent(common) + _TENSION_FORCES
+    deriv = common + """\
+for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
+for (int c = 0; c < NC; ++c) {
+    double tm = U_motor_torque(c);
+    if (!isfinite(tm)) PLANT_ERROR("motor_torque[%d] is not finite", c + 1);
+    if (tm > P_motor_torque_max) tm = P_motor_torque_max;
+    if (tm < -P_motor_torque_max) tm = -P_motor_torque_max;
+    DX_motor_angle_state(c) = X_motor_velocity_state(c);
+    DX_motor_velocity_state(c) = (tm - P_motor_damping * X_motor_velocity_state(c) - kt * t[c]) / P_motor_inertia;
+    DX_cable_free_length0(c) = 0.0;
+}
+#define QDD DX_joint_velocity_PTR
+""" + _DYNAMICS + "#undef QDD\n"
+    out = common + _GEOMETRY_OUT + """\
+for (int c = 0; c < NC; ++c) {
+    Y_cable_tension(c) = t[c];
+    Y_motor_angle(c) = X_motor_angle_state(c);
+    Y_motor_velocity(c) = X_motor_velocity_state(c);
+}
+#define QDD Y_qdd_PTR
+""" + _DYNAMICS + "#undef QDD\n"
+    return _definition(model_name(params.robot.name, "motor-cable"),
+                       f"{params.robot.name} CDRM, motor-cable level: inputs motor torques; motors, drums, elastic "
+                       "unilateral cables (K = EA/lambda, D = damping_time*K, lambda = lambda0 - (r_d/n) theta_m), "
+                       "pretension t_min at q0, capstan hole friction",
+                       "motor-cable", variables, states, init, deriv, out, n)
+
+
+def split_drive(params) -> PlantDefinition:
+    n = params.robot.n_joints
+    nc = 3 * n
+    variables = _drive_parameters(params) + [
+        Variable("motor_torque", "input", "continuous", "N.m", 0.0, "Motor torques (saturated at +-motor_torque_max)", size=nc),
+        Variable("cable_tension", "input", "continuous", "N", 0.0, "Drum-side cable tensions (from the arm FMU)", size=nc),
+        Variable("motor_angle", "output", "continuous", "rad", description="Motor angles (positive winds the cable in)", size=nc),
+        Variable("motor_velocity", "output", "continuous", "rad/s", description="Motor velocities", size=nc),
+        Variable("cable_payout", "output", "continuous", "m",
+                 description="Cable paid out by the drum since the start, -(r_d/n) theta_m", size=nc),
+        Variable("cable_payout_velocity", "output", "continuous", "m/s", description="d(cable_payout)/dt", size=nc),
+    ]
+    states = [State("motor_angle_state", nc, "rad", 0.0, "Motor angle"),
+              State("motor_velocity_state", nc, "rad/s", 0.0, "Motor velocity")]
+    init = """\
+if (!(P_drum_radius > 0.0 && P_gear_ratio > 0.0)) PLANT_ERROR("drum_radius and gear_ratio must be > 0");
+if (!(P_motor_inertia > 0.0)) PLANT_ERROR("motor_inertia must be > 0 (got %g)", P_motor_inertia);
+"""
+    deriv = """\
+const double kt = P_drum_radius / P_gear_ratio;
+for (int c = 0; c < NC; ++c) {
+    double tm = U_motor_torque(c), t = U_cable_tension(c);
+    if (!isfinite(tm) || !isfinite(t)) PLANT_ERROR("input of cable %d is not finite", c + 1);
+    if (tm > P_motor_torque_max) tm = P_motor_torque_max;
+    if (tm < -P_motor_torque_max) tm = -P_motor_torque_max;
+    if (t < 0.0) t = 0.0;
+    DX_motor_angle_state(c) = X_motor_velocity_state(c);
+    DX_motor_velocity_state(c) = (tm - P_motor_damping * X_motor_velocity_state(c) - kt * t) / P_motor_inertia;
+}
+"""
+    out = """\
+const double kt = P_drum_radius / P_gear_ratio;
+for (int c = 0; c < NC; ++c) {
+    Y_motor_angle(c) = X_motor_angle_state(c);
+    Y_motor_velocity(c) = X_motor_velocity_state(c);
+    Y_cable_payout(c) = -kt * X_motor_angle_state(c);
+    Y_cable_payout_velocity(c) = -kt * X_motor_velocity_state(c);
+}
+"""
+    return _definition(model_name(params.robot.name, "split-drive"),
+                       f"{params.robot.name} CDRM split level, drive unit: motors and drums, "
+                       "J_m theta'' + B_m theta' + (r_d/n) t = sat(tau_m)",
+                       "split-drive", variables, states, init, deriv, out, n)
+
+
+def split_arm(params) -> PlantDefinition:
+    n = params.robot.n_joints
+    nc = 3 * n
+    fed = ("cable_payout", "cable_payout_velocity")
+    variables = (_arm_parameters(params) + _hole_friction_parameters(params) + _elastic_parameters(params) + [
+        Variable("cable_payout", "input", "continuous", "m", 0.0,
+                 "Cable paid out by each drum since the start (free length = lambda0 + payout)", size=nc),
+        Variable("cable_payout_velocity", "input", "continuous", "m/s", 0.0, "d(cable_payout)/dt", size=nc),
+    ] + _arm_outputs(n, fed, fed))
+    states = _joint_states(n) + [_free_length_state(n)]
+    init = _INIT_JOINTS + _INIT_FREE_LENGTH
+    common = """\
+    cd_cables_t cg;
+    double t[NC];
+    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    for (int c = 0; c < NC; ++c) {
+        const double lam = X_cable_free_length0(c) + U_cable_payout(c);
+        if (!isfinite(lam) || !isfinite(U_cable_payout_velocity(c))) PLANT_ERROR("payout of cable %d is not finite", c + 1);
+        if (!(lam > 0.0)) PLANT_ERROR("cable %d: free length %g m <= 0 (wound in beyond its length)", c + 1, lam);
+        t[c] = cd_elastic_tension(p, cg.L[c], cg.Ld[c], lam, U_cable_payout_velocity(c));
+    }
+    """
+    common = textwrap.dedent(common) + _TENSION_FORCES
+    deriv = common + """\
+for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
+for (int c = 0; c < NC; ++c) DX_cable_free_length0(c) = 0.0;
+#define QDD DX_joint_velocity_PTR
+""" + _DYNAMICS + "#undef QDD\n"
+    out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
+    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    return _definition(model_name(params.robot.name, "split-arm"),
+                       f"{params.robot.name} CDRM split level, arm: manipulator + elastic unilateral cables driven "
+                       "by payout position/velocity inputs, pretension t_min at q0, capstan hole friction",
+                       "split-arm", variables, states, init, deriv, out, n)
+
+
+def plant_definitions(params, level: str) -> list[PlantDefinition]:
+    """Definitions of one fidelity level (``split`` gives [drive, arm])."""
+    if level == "joint-torque":
+        return [joint_torque(params)]
+    if level == "ideal-cable":
+        return [ideal_cable(params)]
+    if level == "motor-cable":
+        return [motor_cable(params)]
+    if level == "split":
+        return [split_drive(params), split_arm(params)]
+    raise ValueError(f"unknown fidelity {level!r} (choose from {', '.join(LEVELS)})")
