@@ -1,0 +1,75 @@
+"""Shared helpers of the generic blocks: element-wise parameters and cross-field errors.
+
+Element-wise parameters are TOML lists of 1 entry (broadcast to every element) or ``n``
+entries. ``n`` is the block's ``size`` parameter when given, otherwise the length of the
+longest element-wise list (1 if all have one entry). A list of another length is an error.
+
+Cross-field checks run in the ``Parameters`` dataclasses' ``__post_init__`` and raise
+:class:`ParameterError` (a ``ValueError`` carrying the offending key). ``from_table`` lets it
+propagate; :func:`parameters_from_table` turns it into the usual one-line
+:class:`~cdrm_cosim.config.ConfigError` ``FILE: PREFIX.KEY: reason``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from cdrm_cosim.config import ConfigError, from_table
+
+
+class ParameterError(ValueError):
+    """A cross-field parameter error: ``key`` (relative to the block's table) and ``reason``."""
+
+    def __init__(self, key: str, reason: str):
+        self.key = key
+        self.reason = reason
+        super().__init__(f"{key}: {reason}")
+
+
+def parameters_from_table(cls: type, table: dict[str, Any], file: str | Path, prefix: str = "") -> Any:
+    """:func:`~cdrm_cosim.config.from_table` that also reports ``__post_init__`` errors as a
+    one-line :class:`ConfigError` (``FILE: PREFIX.KEY: reason``)."""
+    try:
+        return from_table(cls, table, Path(file), prefix)
+    except ParameterError as err:
+        key = f"{prefix}.{err.key}" if prefix else err.key
+        raise ConfigError(file, key, err.reason) from None
+
+
+def element_count(params: Any, names: Iterable[str], size: int | None = None) -> int:
+    """The element count ``n`` of a block (see the module docstring); raise
+    :class:`ParameterError` when an element-wise list has neither 1 nor ``n`` entries."""
+    lengths = {}
+    for name in names:
+        value = getattr(params, name)
+        if value is None:
+            continue
+        if len(value) == 0:
+            raise ParameterError(name, "must have at least one entry")
+        lengths[name] = len(value)
+    if size is not None:
+        n, origin = size, f"size = {size}"
+    else:
+        n = max(lengths.values(), default=1)
+        origin = f"the longest element-wise list has {n} entries"
+    for name, count in lengths.items():
+        if count not in (1, n):
+            raise ParameterError(name, f"must have 1 or {n} entries ({origin}), got {count}")
+    return n
+
+
+def broadcast(values: tuple[float, ...], n: int) -> np.ndarray:
+    """A fresh float64 array of ``n`` elements from a list of 1 or ``n`` entries."""
+    return np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
+
+
+def check_bounds(lower: tuple[float, ...], upper: tuple[float, ...], n: int) -> None:
+    """Raise :class:`ParameterError` unless lower ≤ upper element-wise."""
+    lo, hi = broadcast(lower, n), broadcast(upper, n)
+    bad = np.flatnonzero(~(lo <= hi))
+    if bad.size:
+        i = int(bad[0])
+        raise ParameterError("lower", f"must be <= upper, got lower[{i}] = {lo[i]} > upper[{i}] = {hi[i]}")

@@ -1,0 +1,255 @@
+"""Reference sources: no inputs, outputs ``q``, ``qd``, ``qdd`` (position, velocity,
+acceleration at t; units of the parameters, e.g. m or rad, per s, per s²). Feed-through
+(outputs are for the step's own time t); their values after ``initialize(t0)`` are those at t0.
+
+Element-wise parameters are lists of 1 entry (broadcast) or n entries; ``size`` (optional)
+fixes n, otherwise n is the longest list's length (see ``_common``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.generic._common import ParameterError, broadcast, element_count
+from cdrm_cosim.blocks.python_block import PythonBlock, register_block
+from cdrm_cosim.config import checked, length, non_negative, positive
+from cdrm_cosim.trajectories import QuinticTrajectory
+
+
+class _Source(PythonBlock):
+    """A source evaluating ``_evaluate(t, q, qd, qdd)`` at the step's time t."""
+
+    feedthrough = True
+    _element_names: tuple[str, ...] = ()
+
+    def element_count(self) -> int:
+        return element_count(self.params, self._element_names, getattr(self.params, "size", None))
+
+    def declare_ports(self):
+        n = self.element_count()
+        return (), (
+            Port("q", n, description="position at t"),
+            Port("qd", n, description="velocity at t (per s)"),
+            Port("qdd", n, description="acceleration at t (per s²)"),
+        )
+
+    def __init__(self, name: str, period_ns: int, params) -> None:
+        super().__init__(name, period_ns, params)
+        self._prepare()
+
+    def _prepare(self) -> None:
+        """Precompute arrays from the parameters (called once at construction)."""
+
+    def initialize(self, t0: float) -> None:
+        self.step(t0, 0.0)
+
+    def step(self, t: float, dt: float) -> None:
+        self._evaluate(t, self.outputs["q"], self.outputs["qd"], self.outputs["qdd"])
+
+    def _evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+        raise NotImplementedError
+
+
+@register_block("quintic")
+class QuinticSource(_Source):
+    """Quintic rest-to-rest motion (:class:`~cdrm_cosim.trajectories.QuinticTrajectory`):
+
+    q(t) = start + (end - start)·(10σ³ - 15σ⁴ + 6σ⁵), σ = (t - t_start)/duration clipped to
+    [0, 1]; zero velocity and acceleration at both ends, ``start`` before t_start, ``end`` after.
+    """
+
+    @dataclass(frozen=True)
+    class Parameters:
+        start: tuple[float, ...]  #: initial position (m or rad), 1 or n entries
+        end: tuple[float, ...]  #: final position, 1 or n entries
+        duration: float = checked(positive)  #: motion time (s)
+        t_start: float = 0.0  #: motion begins (s)
+        size: Optional[int] = checked(positive, default=None)
+
+        def __post_init__(self):
+            element_count(self, ("start", "end"), self.size)
+
+    _element_names = ("start", "end")
+
+    def _prepare(self) -> None:
+        n = self.element_count()
+        p = self.params
+        self._trajectory = QuinticTrajectory(broadcast(p.start, n), broadcast(p.end, n), p.duration, p.t_start)
+
+    def _evaluate(self, t, q, qd, qdd):
+        q[:], qd[:], qdd[:] = self._trajectory.evaluate(t)
+
+
+@register_block("exponential")
+class ExponentialSource(_Source):
+    """First-order exponential approach, optionally followed by an exponential return
+    (the KNTU experiment: x_d = 0.2(1 - e^(-0.25 t)) for t < 30 s, 0.2 e^(-0.25 (t - 30)) after).
+
+    With τ = t - t_start, A = amplitude, r = rate (1/s), h = hold_time (s):
+
+    - τ < 0:              q = offset, qd = qdd = 0
+    - 0 ≤ τ < h (or no h): q = offset + A(1 - e^(-rτ)),  qd = A r e^(-rτ),  qdd = -A r² e^(-rτ)
+    - τ ≥ h:              q = offset + A e^(-r(τ - h)),  qd = -A r e^(-r(τ - h)),  qdd = A r² e^(-r(τ - h))
+
+    At τ = h the position jumps by A e^(-rh) (small when r h ≫ 1), as in the paper.
+    """
+
+    @dataclass(frozen=True)
+    class Parameters:
+        amplitude: tuple[float, ...]  #: A, final value of the rise (m or rad)
+        rate: tuple[float, ...] = checked(positive)  #: r (1/s)
+        offset: tuple[float, ...] = (0.0,)  #: value before t_start and asymptote of the decay
+        t_start: float = 0.0  #: s
+        hold_time: Optional[float] = checked(positive, default=None)  #: h, s after t_start
+        size: Optional[int] = checked(positive, default=None)
+
+        def __post_init__(self):
+            element_count(self, ("amplitude", "rate", "offset"), self.size)
+
+    _element_names = ("amplitude", "rate", "offset")
+
+    def _prepare(self) -> None:
+        n = self.element_count()
+        p = self.params
+        self._a, self._r, self._offset = (broadcast(v, n) for v in (p.amplitude, p.rate, p.offset))
+
+    def _evaluate(self, t, q, qd, qdd):
+        tau = t - self.params.t_start
+        hold = self.params.hold_time
+        if tau < 0.0:
+            q[:] = self._offset
+            qd[:] = 0.0
+            qdd[:] = 0.0
+        elif hold is None or tau < hold:
+            decay = self._a * np.exp(-self._r * tau)
+            q[:] = self._offset + self._a - decay
+            qd[:] = self._r * decay
+            qdd[:] = -self._r * self._r * decay
+        else:
+            decay = self._a * np.exp(-self._r * (tau - hold))
+            q[:] = self._offset + decay
+            qd[:] = -self._r * decay
+            qdd[:] = self._r * self._r * decay
+
+
+@register_block("sinusoid")
+class SinusoidSource(_Source):
+    """q = offset + A sin(2π f t + φ), qd = 2π f A cos(2π f t + φ), qdd = -(2π f)² A sin(2π f t + φ)
+    for t < t_end (if given); q = offset, qd = qdd = 0 from t_end on (KNTU: φ_d = (π/9) sin(πt/20)
+    for t < 40 s, 0 after: amplitude π/9, frequency 0.025 Hz, t_end 40)."""
+
+    @dataclass(frozen=True)
+    class Parameters:
+        amplitude: tuple[float, ...]  #: A (m or rad)
+        frequency: tuple[float, ...] = checked(non_negative)  #: f (Hz)
+        phase: tuple[float, ...] = (0.0,)  #: φ (rad)
+        offset: tuple[float, ...] = (0.0,)
+        t_end: Optional[float] = None  #: s; output = offset from then on
+        size: Optional[int] = checked(positive, default=None)
+
+        def __post_init__(self):
+            element_count(self, ("amplitude", "frequency", "phase", "offset"), self.size)
+
+    _element_names = ("amplitude", "frequency", "phase", "offset")
+
+    def _prepare(self) -> None:
+        n = self.element_count()
+        p = self.params
+        self._a, self._f, self._phase, self._offset = (
+            broadcast(v, n) for v in (p.amplitude, p.frequency, p.phase, p.offset)
+        )
+        self._omega = 2.0 * math.pi * self._f
+
+    def _evaluate(self, t, q, qd, qdd):
+        if self.params.t_end is not None and t >= self.params.t_end:
+            q[:] = self._offset
+            qd[:] = 0.0
+            qdd[:] = 0.0
+            return
+        angle = self._omega * t + self._phase
+        sine = self._a * np.sin(angle)
+        q[:] = self._offset + sine
+        qd[:] = self._omega * self._a * np.cos(angle)
+        qdd[:] = -self._omega * self._omega * sine
+
+
+_PLANE_AXES = {  # normal axis → (e1, e2), right-handed: e1 × e2 = normal
+    "x": (np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])),
+    "y": (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])),
+    "z": (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])),
+}
+
+
+@register_block("circle")
+class CircleSource(_Source):
+    """A circle of radius R about ``centre`` in the plane normal to axis ``normal``
+    (``"z"``: the XY plane, e1 = x, e2 = y; ``"x"``: e1 = y, e2 = z; ``"y"``: e1 = z, e2 = x).
+    Outputs of size 3 (m, m/s, m/s²):
+
+        θ = start_angle + β(τ),  τ = clip(t - t_start, 0, duration)
+        q   = c + R (cos θ e1 + sin θ e2)
+        qd  = R β' (-sin θ e1 + cos θ e2)
+        qdd = R β'' (-sin θ e1 + cos θ e2) - R β'² (cos θ e1 + sin θ e2)
+
+    β(τ) = rate·τ (constant angular rate, rad/s), or the polynomial Σ_k coefficients[k] τ^k
+    (coefficients from τ⁰ up; LCDR: [0, 0, 0, 0.5026, -0.1508, 0.0121] over 5 s).
+    β' = β'' = 0 outside [t_start, t_start + duration] (the point rests there).
+    """
+
+    @dataclass(frozen=True)
+    class Parameters:
+        centre: tuple[float, ...] = checked(length(3))  #: m
+        radius: float = checked(positive)  #: m
+        normal: str = "z"  #: plane normal axis: "x", "y" or "z"
+        start_angle: float = 0.0  #: θ at β = 0 (rad), measured from e1 towards e2
+        rate: Optional[float] = None  #: constant β' (rad/s); or give coefficients
+        coefficients: Optional[tuple[float, ...]] = None  #: β polynomial, τ⁰ first (rad, rad/s^k)
+        t_start: float = 0.0  #: s
+        duration: Optional[float] = checked(positive, default=None)  #: s; unbounded if absent
+
+        def __post_init__(self):
+            if self.normal not in _PLANE_AXES:
+                raise ParameterError("normal", f'must be "x", "y" or "z", got {self.normal!r}')
+            if (self.rate is None) == (self.coefficients is None):
+                raise ParameterError("rate", "give exactly one of rate and coefficients")
+            if self.coefficients is not None and len(self.coefficients) == 0:
+                raise ParameterError("coefficients", "must have at least one entry")
+
+    def element_count(self) -> int:
+        return 3
+
+    def _prepare(self) -> None:
+        p = self.params
+        self._centre = np.asarray(p.centre, dtype=float)
+        self._e1, self._e2 = _PLANE_AXES[p.normal]
+        coefficients = (0.0, p.rate) if p.rate is not None else p.coefficients
+        self._beta = np.polynomial.Polynomial(coefficients)
+        self._beta_d = self._beta.deriv(1)
+        self._beta_dd = self._beta.deriv(2)
+
+    def angle(self, t: float) -> tuple[float, float, float]:
+        """θ (rad), θ' (rad/s), θ'' (rad/s²) at time t."""
+        tau = t - self.params.t_start
+        duration = self.params.duration
+        if tau < 0.0 or (duration is not None and tau > duration):
+            tau = 0.0 if tau < 0.0 else duration
+            return self.params.start_angle + float(self._beta(tau)), 0.0, 0.0
+        return (
+            self.params.start_angle + float(self._beta(tau)),
+            float(self._beta_d(tau)),
+            float(self._beta_dd(tau)),
+        )
+
+    def _evaluate(self, t, q, qd, qdd):
+        theta, rate, accel = self.angle(t)
+        radius = self.params.radius
+        radial = math.cos(theta) * self._e1 + math.sin(theta) * self._e2
+        tangent = -math.sin(theta) * self._e1 + math.cos(theta) * self._e2
+        q[:] = self._centre + radius * radial
+        qd[:] = radius * rate * tangent
+        qdd[:] = radius * accel * tangent - radius * rate * rate * radial
