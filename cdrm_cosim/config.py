@@ -82,6 +82,8 @@ def _type_name(tp: Any) -> str:
 
 def _convert(value: Any, tp: Any, file: Path, key: str) -> Any:
     """Check ``value`` against the annotation ``tp`` and return it in canonical form."""
+    if tp is Any:
+        return value
     origin = typing.get_origin(tp)
     if origin is typing.Union or origin is types.UnionType:
         options = [t for t in typing.get_args(tp) if t is not type(None)]
@@ -92,10 +94,19 @@ def _convert(value: Any, tp: Any, file: Path, key: str) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(file, key, f"must be a table, got {type(value).__name__}")
         return from_table(tp, value, file, key)
+    if tp is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(file, key, f"must be a table, got {type(value).__name__}")
+        return value
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ConfigError(file, key, f"must be a table, got {type(value).__name__}")
+        _key_type, item_type = typing.get_args(tp)
+        return {name: _convert(item, item_type, file, f"{key}.{name}") for name, item in value.items()}
     if origin is tuple:
         if not isinstance(value, list):
             raise ConfigError(file, key, f"must be {_type_name(tp)}, got {type(value).__name__}")
-        (item_type, *_rest) = typing.get_args(tp)
+        item_type = typing.get_args(tp)[0]
         return tuple(_convert(v, item_type, file, f"{key}[{i}]") for i, v in enumerate(value))
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):

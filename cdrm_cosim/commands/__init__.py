@@ -1,5 +1,5 @@
 """Sub-commands of ``cdrm-cosim``: each module has NAME, HELP, add_arguments(parser), run(args)."""
 
-from cdrm_cosim.commands import bench, inverse_dynamics
+from cdrm_cosim.commands import bench, inverse_dynamics, list_, plot, run, validate
 
-COMMANDS = [inverse_dynamics, bench]
+COMMANDS = [run, validate, list_, plot, inverse_dynamics, bench]

@@ -1,0 +1,237 @@
+"""Experiment files (TOML, data only): parse, validate, and build the simulation.
+
+    [experiment]   name, description, duration (s), seed, coupling ("jacobi"|"gauss-seidel")
+    [blocks.NAME]  type = "<built-in block type>", period (s), [blocks.NAME.params] …
+                   or fmu = "path.fmu" (relative to the experiment file), period, [blocks.NAME.start] …
+                   or plant = "<generated plant name>", period, [blocks.NAME.start] …
+    connections = ["source.port -> target.port", …]
+    [[events]]     time (s), target = "block.parameter_or_input", value
+    [outputs]      signals = ["block.port", …] (default: every output), decimation (ticks)
+
+Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
+runs; nothing in the file is evaluated as code.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cdrm_cosim.blocks.base import Block
+from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError
+from cdrm_cosim.blocks.python_block import BLOCK_TYPES
+from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml
+from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, seconds_to_ns
+from cdrm_cosim.orchestrator.simulation import Event, Simulation
+from plant_models.catalog import ensure_plant_fmu, plant_names
+from plant_models.fmugen import CompilerNotFoundError
+
+_SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
+
+
+def _one_of(*options: str):
+    return lambda v: None if v in options else f"must be one of {', '.join(map(repr, options))}, got {v!r}"
+
+
+@dataclass(frozen=True)
+class ExperimentSection:
+    name: str
+    duration: float = checked(positive)
+    description: str = ""
+    seed: int = 0
+    coupling: str = checked(_one_of("jacobi", "gauss-seidel"), default="jacobi")
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    period: float = checked(positive)
+    type: str | None = None
+    fmu: str | None = None
+    plant: str | None = None
+    params: dict = field(default_factory=dict)
+    start: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class EventSpec:
+    time: float = checked(non_negative)
+    target: str
+    value: Any = None
+
+
+@dataclass(frozen=True)
+class OutputsSection:
+    signals: tuple[str, ...] | None = None
+    decimation: int = checked(positive, default=1)
+
+
+@dataclass(frozen=True)
+class ExperimentFile:
+    experiment: ExperimentSection
+    blocks: dict[str, BlockSpec]
+    connections: tuple[str, ...] = ()
+    events: tuple[EventSpec, ...] = ()
+    outputs: OutputsSection = field(default_factory=OutputsSection)
+
+
+@dataclass
+class Experiment:
+    """A validated experiment, ready to run."""
+
+    path: Path
+    spec: ExperimentFile
+    table: dict
+    content_hash: str
+    simulation: Simulation
+    signals: list[tuple[str, str]]
+    duration_ns: int
+
+
+def apply_overrides(table: dict, overrides: list[str], path: Path) -> dict:
+    """``--set key.path=value`` (value in TOML syntax, bare words taken as strings)."""
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(path, "--set", f"expected key=value, got {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text
+        nested: Any = value
+        for part in reversed(key.strip().split(".")):
+            nested = {part: nested}
+        table = deep_merge(table, nested)
+    return table
+
+
+def _parse_signal(text: str, path: Path, key: str) -> tuple[str, str]:
+    match = _SIGNAL.match(text)
+    if not match:
+        raise ConfigError(path, key, f"expected 'block.port', got {text!r}")
+    return match.group(1), match.group(2)
+
+
+def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
+    key = f"blocks.{name}"
+    period_ns = _ns(spec.period, path, f"{key}.period")
+    if sum(x is not None for x in (spec.type, spec.fmu, spec.plant)) != 1:
+        raise ConfigError(
+            path, key, "needs exactly one of 'type' (a built-in block), 'fmu' (a path) or 'plant' (a generated plant)"
+        )
+    if spec.fmu is not None or spec.plant is not None:
+        if spec.params:
+            raise ConfigError(path, f"{key}.params", "FMU blocks take 'start' values, not 'params'")
+        if spec.plant is not None:
+            try:
+                fmu_path = ensure_plant_fmu(spec.plant)
+            except KeyError:
+                raise ConfigError(path, f"{key}.plant", f"unknown plant {spec.plant!r} (known: {', '.join(plant_names())})") from None
+            except CompilerNotFoundError as err:
+                raise ConfigError(path, f"{key}.plant", str(err)) from None
+        else:
+            fmu_path = (path.parent / spec.fmu).resolve()
+            if not fmu_path.exists():
+                raise ConfigError(path, f"{key}.fmu", f"file not found: {fmu_path}")
+        try:
+            return FmuBlock(name, period_ns, fmu_path, spec.start)
+        except FmuLoadError as err:
+            raise ConfigError(path, f"{key}.fmu", str(err)) from None
+    import cdrm_cosim.blocks.generic  # noqa: F401  (registers the built-in block types)
+
+    block_type = BLOCK_TYPES.get(spec.type)
+    if block_type is None:
+        raise ConfigError(path, f"{key}.type", f"unknown block type {spec.type!r} (known: {', '.join(sorted(BLOCK_TYPES))})")
+    if spec.start:
+        raise ConfigError(path, f"{key}.start", "only FMU blocks take start values; use 'params'")
+    params_table = dict(spec.params)
+    if "seed" in {f for f in block_type.Parameters.__dataclass_fields__} and "seed" not in params_table:
+        params_table["seed"] = seed
+    try:
+        params = from_table(block_type.Parameters, params_table, path, f"{key}.params")
+        return block_type(name, period_ns, params)
+    except (ValueError, TypeError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError(path, f"{key}.params", str(err)) from None
+
+
+def _ns(seconds: float, path: Path, key: str) -> int:
+    try:
+        return seconds_to_ns(seconds, key)
+    except ScheduleError as err:
+        raise ConfigError(path, err.key, err.reason) from None
+
+
+def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
+    """Read, validate and build an experiment; raises ConfigError on any problem."""
+    path = Path(path)
+    raw = read_toml(path)
+    table = apply_overrides(raw, list(overrides), path)
+    spec: ExperimentFile = from_table(ExperimentFile, table, path)
+    if not spec.blocks:
+        raise ConfigError(path, "blocks", "an experiment needs at least one block")
+    blocks: dict[str, Block] = {}
+    for name, block_spec in spec.blocks.items():
+        blocks[name] = _build_block(name, block_spec, path, spec.experiment.seed)
+    connections = []
+    connected_inputs: dict[tuple[str, str], str] = {}
+    for i, text in enumerate(spec.connections):
+        key = f"connections[{i}]"
+        source_text, arrow, target_text = text.partition("->")
+        if not arrow:
+            raise ConfigError(path, key, f"expected 'source.port -> target.port', got {text!r}")
+        source, source_port = _parse_signal(source_text, path, key)
+        target, target_port = _parse_signal(target_text, path, key)
+        for block, port, kind in ((source, source_port, "output"), (target, target_port, "input")):
+            if block not in blocks:
+                raise ConfigError(path, key, f"no block named {block!r}")
+            ports = blocks[block].outputs if kind == "output" else blocks[block].inputs
+            if port not in ports:
+                known = ", ".join(ports) or "none"
+                raise ConfigError(path, key, f"block {block!r} has no {kind} {port!r} ({kind}s: {known})")
+        a, b = blocks[source].outputs[source_port].size, blocks[target].inputs[target_port].size
+        if a != b:
+            raise ConfigError(path, key, f"size mismatch: {source}.{source_port} has {a} values, {target}.{target_port} {b}")
+        if (target, target_port) in connected_inputs:
+            raise ConfigError(path, key, f"input {target}.{target_port} is already driven by {connected_inputs[(target, target_port)]}")
+        connected_inputs[(target, target_port)] = text
+        connections.append(Connection(source, source_port, target, target_port))
+    events = []
+    for i, event in enumerate(spec.events):
+        key = f"events[{i}]"
+        block, name = _parse_signal(event.target, path, f"{key}.target")
+        if block not in blocks:
+            raise ConfigError(path, f"{key}.target", f"no block named {block!r}")
+        if event.value is None:
+            raise ConfigError(path, f"{key}.value", "missing required key")
+        value = tuple(float(v) for v in event.value) if isinstance(event.value, list) else event.value
+        if not isinstance(value, (int, float, tuple)) or isinstance(value, bool):
+            raise ConfigError(path, f"{key}.value", f"must be a number or a list of numbers, got {event.value!r}")
+        events.append(Event(_ns(event.time, path, f"{key}.time"), block, name, value))
+    if spec.outputs.signals is None:
+        signals = [(name, port) for name, block in blocks.items() for port in block.outputs]
+    else:
+        signals = []
+        for i, text in enumerate(spec.outputs.signals):
+            key = f"outputs.signals[{i}]"
+            block, port = _parse_signal(text, path, key)
+            if block not in blocks or port not in blocks[block].outputs:
+                raise ConfigError(path, key, f"no output {text!r}")
+            signals.append((block, port))
+    try:
+        simulation = Simulation(list(blocks.values()), connections, events, spec.experiment.coupling)
+    except ScheduleError as err:
+        raise ConfigError(path, err.key, err.reason) from None
+    duration_ns = _ns(spec.experiment.duration, path, "experiment.duration")
+    if duration_ns % simulation.tick_ns:
+        raise ConfigError(path, "experiment.duration", f"must be a multiple of the base tick {simulation.tick_ns / 1e9:g} s")
+    for event in events:
+        if event.time_ns % simulation.tick_ns:
+            raise ConfigError(path, "events", f"event time {event.time_ns / 1e9:g} s is not on the base tick")
+    content_hash = hashlib.sha256(path.read_bytes() + repr(sorted(overrides)).encode()).hexdigest()
+    return Experiment(path, spec, table, content_hash, simulation, signals, duration_ns)
+

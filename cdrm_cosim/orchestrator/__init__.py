@@ -1,0 +1,1 @@
+"""Multi-rate co-simulation of FMU blocks and Python blocks on an integer-nanosecond clock."""

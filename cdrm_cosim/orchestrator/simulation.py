@@ -1,0 +1,147 @@
+"""The fixed-step multi-rate co-simulation loop.
+
+Time is an integer count of nanoseconds stepping by the base tick. A block is due when
+t mod period = 0. Within the tick at t:
+  1. due non-feed-through blocks (FMUs, delays) publish the outputs their last step produced
+     (their values at t); scenario events due at t are applied;
+  2. due feed-through blocks (controllers, sources) read their inputs (the published values,
+     held since the source's last update) and step, in dependency order;
+  3. observers record the signals at t;
+  4. due non-feed-through blocks read their inputs and step from t to t + period — Jacobi
+     (all read, then all step) or Gauss-Seidel (in order, each reading the fresh outputs of
+     those stepped before it in this tick).
+A final tick at the end time publishes and records without stepping the non-feed-through
+blocks further.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from cdrm_cosim.blocks.base import Block
+from cdrm_cosim.orchestrator.schedule import (
+    Connection,
+    base_tick,
+    check_connection_rates,
+    feedthrough_order,
+)
+
+
+@dataclass(frozen=True)
+class Event:
+    """At ``time_ns`` set parameter or input ``name`` of ``block`` to ``value``."""
+
+    time_ns: int
+    block: str
+    name: str
+    value: float | tuple[float, ...]
+
+
+class Observer(Protocol):
+    def observe(self, t_ns: int) -> None: ...
+
+
+class Simulation:
+    """Blocks, connections and events wired for stepping; see the module docstring."""
+
+    def __init__(
+        self,
+        blocks: list[Block],
+        connections: list[Connection],
+        events: list[Event] = (),
+        coupling: str = "jacobi",
+    ):
+        if coupling not in ("jacobi", "gauss-seidel"):
+            raise ValueError(f"coupling must be 'jacobi' or 'gauss-seidel', got {coupling!r}")
+        self.blocks = {block.name: block for block in blocks}
+        self.connections = list(connections)
+        self.events = sorted(events, key=lambda e: e.time_ns)
+        self.coupling = coupling
+        check_connection_rates(self.blocks, self.connections)
+        self.tick_ns = base_tick([b.period_ns for b in blocks])
+        self.feedthrough = [self.blocks[n] for n in feedthrough_order(self.blocks, self.connections)]
+        self.stateful = [b for b in blocks if not b.feedthrough]
+        # published values: feed-through blocks publish their output arrays directly,
+        # non-feed-through blocks into copies refreshed when they are due
+        self.signals: dict[tuple[str, str], np.ndarray] = {}
+        for block in blocks:
+            for name, array in block.outputs.items():
+                self.signals[(block.name, name)] = array if block.feedthrough else array.copy()
+        # per target block: (input array, published source array, fresh source array, source name)
+        self._reads: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray, str]]] = {
+            name: [] for name in self.blocks
+        }
+        for c in self.connections:
+            self._reads[c.target].append(
+                (self.blocks[c.target].inputs[c.target_port], self.signals[(c.source, c.source_port)],
+                 self.blocks[c.source].outputs[c.source_port], c.source)
+            )
+
+    def signal(self, block: str, port: str) -> np.ndarray:
+        """The published value array of an output (updated in place as the run goes)."""
+        return self.signals[(block, port)]
+
+    def _publish(self, block: Block) -> None:
+        for name, array in block.outputs.items():
+            self.signals[(block.name, name)][:] = array
+
+    def _read(self, block: Block, stepped: set[str] = frozenset()) -> None:
+        """Copy the block's inputs from their sources: published values, or — for sources
+        already stepped in this tick under Gauss-Seidel — their fresh outputs."""
+        for target, published, fresh, source in self._reads[block.name]:
+            target[:] = fresh if source in stepped else published
+
+    def setup(self, t0: float = 0.0) -> None:
+        for block in self.blocks.values():
+            block.setup()
+        for block in self.blocks.values():
+            block.initialize(t0)
+
+    def terminate(self) -> None:
+        for block in self.blocks.values():
+            block.terminate()
+
+    def run(self, end_ns: int, observers: list[Observer] = (), progress: Callable[[int], None] | None = None) -> None:
+        """Step from 0 to ``end_ns`` (a multiple of the base tick)."""
+        tick = self.tick_ns
+        if end_ns % tick:
+            raise ValueError(f"end time {end_ns} ns is not a multiple of the base tick {tick} ns")
+        events = list(self.events)
+        gauss_seidel = self.coupling == "gauss-seidel"
+        feedthrough = [(b, b.period_ns, b.period_ns * 1e-9) for b in self.feedthrough]
+        stateful = [(b, b.period_ns, b.period_ns * 1e-9) for b in self.stateful]
+        t_ns = 0
+        while True:
+            t = t_ns * 1e-9
+            for block, period, _dt in stateful:
+                if t_ns % period == 0:
+                    self._publish(block)
+            while events and events[0].time_ns <= t_ns:
+                event = events.pop(0)
+                self.blocks[event.block].set_parameter(event.name, event.value)
+            for block, period, dt in feedthrough:
+                if t_ns % period == 0:
+                    self._read(block)
+                    block.step(t, dt)
+            for observer in observers:
+                observer.observe(t_ns)
+            if t_ns >= end_ns:
+                break
+            due = [(block, dt) for block, period, dt in stateful if t_ns % period == 0]
+            if gauss_seidel:
+                stepped: set[str] = set()
+                for block, dt in due:
+                    self._read(block, stepped)
+                    block.step(t, dt)
+                    stepped.add(block.name)
+            else:
+                for block, _dt in due:
+                    self._read(block)
+                for block, dt in due:
+                    block.step(t, dt)
+            t_ns += tick
+            if progress is not None:
+                progress(t_ns)

@@ -1,0 +1,131 @@
+"""Run an experiment into a run directory: results.csv streamed during the run, run.json
+with provenance and status, figures at the end.
+
+``results.csv``: ``time`` (s) first, then one column per recorded signal element
+(``block.port`` or ``block.port[i]``); units are in ``run.json``. Every row is flushed as it
+is written, so a failed or interrupted run keeps all rows up to its last completed tick.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+from tqdm import tqdm
+
+from cdrm_cosim import __version__
+from cdrm_cosim.blocks.fmu_block import FmuError
+from cdrm_cosim.experiment import Experiment
+from cdrm_cosim.results import CsvStream
+
+
+class ResultsRecorder:
+    """Observer writing the chosen signals at every ``decimation``-th tick."""
+
+    def __init__(self, stream: CsvStream, experiment: Experiment):
+        simulation = experiment.simulation
+        self._stream = stream
+        self._arrays = [simulation.signal(block, port) for block, port in experiment.signals]
+        self._every_ns = simulation.tick_ns * experiment.spec.outputs.decimation
+        self.rows = 0
+        self.last_time_ns: int | None = None
+
+    def observe(self, t_ns: int) -> None:
+        if t_ns % self._every_ns == 0:
+            row = [t_ns * 1e-9]
+            for array in self._arrays:
+                row.extend(array)
+            self._stream.write_row(row)
+            self.rows += 1
+            self.last_time_ns = t_ns
+
+
+def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str]]:
+    """CSV header and the unit of each column."""
+    header, units = ["time"], {"time": "s"}
+    for block_name, port_name in experiment.signals:
+        port = experiment.simulation.blocks[block_name].output_port(port_name)
+        for element in port.element_names():
+            column = f"{block_name}.{element}"
+            header.append(column)
+            units[column] = port.unit
+    return header, units
+
+
+@dataclass
+class RunOutcome:
+    status: str  # complete | failed | interrupted
+    reason: str | None
+    out_dir: Path
+    rows: int
+
+    @property
+    def exit_code(self) -> int:
+        return {"complete": 0, "failed": 1, "interrupted": 130}[self.status]
+
+
+def _versions() -> dict[str, str]:
+    packages = ("numpy", "scipy", "fmpy", "piqp", "control", "numba", "pin")
+    return {"cdrm-cosim": __version__, "python": platform.python_version(),
+            **{p: version(p) for p in packages}}
+
+
+def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = True) -> RunOutcome:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    simulation = experiment.simulation
+    header, units = column_names(experiment)
+    status, reason, failed_at = "complete", None, None
+    start = time.perf_counter()
+    recorder = None
+    with CsvStream(out_dir / "results.csv", header) as stream:
+        recorder = ResultsRecorder(stream, experiment)
+        bar = tqdm(total=experiment.duration_ns / 1e9, unit="s", desc=experiment.spec.experiment.name,
+                   delay=2.0, disable=not show_progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+        shown = [0]
+
+        def progress(t_ns: int) -> None:
+            if t_ns - shown[0] >= 10_000_000:  # every 10 ms of simulated time
+                bar.update((t_ns - shown[0]) / 1e9)
+                shown[0] = t_ns
+
+        try:
+            simulation.setup(0.0)
+            simulation.run(experiment.duration_ns, [recorder], progress)
+        except FmuError as err:
+            status, reason = "failed", str(err)
+        except KeyboardInterrupt:
+            status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+        except Exception as err:  # a Python block raised: the run failed, the rows stay
+            status, reason = "failed", f"{type(err).__name__}: {err}"
+        finally:
+            bar.close()
+            simulation.terminate()
+    wall = time.perf_counter() - start
+    if status != "complete":
+        failed_at = None if recorder.last_time_ns is None else recorder.last_time_ns / 1e9
+    simulated = (recorder.last_time_ns or 0) / 1e9
+    metadata = {
+        "experiment": experiment.spec.experiment.name,
+        "experiment_file": str(experiment.path),
+        "experiment_sha256": experiment.content_hash,
+        "status": status,
+        "reason": reason,
+        "last_recorded_time_s": failed_at if status != "complete" else simulated,
+        "rows": recorder.rows,
+        "duration_s": experiment.duration_ns / 1e9,
+        "base_tick_s": simulation.tick_ns / 1e9,
+        "coupling": simulation.coupling,
+        "seed": experiment.spec.experiment.seed,
+        "wall_time_s": wall,
+        "real_time_factor": simulated / wall if wall > 0 else None,
+        "units": units,
+        "blocks": {name: block.describe() for name, block in simulation.blocks.items()},
+        "resolved_experiment": experiment.table,
+        "versions": _versions(),
+    }
+    (out_dir / "run.json").write_text(json.dumps(metadata, indent=2, default=str) + "\n")
+    return RunOutcome(status, reason, out_dir, recorder.rows)

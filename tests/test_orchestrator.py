@@ -1,0 +1,193 @@
+"""Multi-rate semantics against hand-computed sequences, a closed loop against python-control,
+algebraic loops, failures midway, determinism."""
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import control
+import numpy as np
+import pandas as pd
+import pytest
+
+from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.python_block import PythonBlock
+from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError
+from cdrm_cosim.orchestrator.simulation import Simulation
+from cdrm_cosim.runner import run_experiment
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+class Clock(PythonBlock):
+    """Outputs the time at which it last stepped (feed-through source)."""
+
+    @dataclass(frozen=True)
+    class Parameters:
+        pass
+
+    def declare_ports(self):
+        return (), (Port("t"),)
+
+    def step(self, t, dt):
+        self.outputs["t"][0] = t
+
+
+class Probe(PythonBlock):
+    """Records (t, input) whenever it steps; passes its input on."""
+
+    @dataclass(frozen=True)
+    class Parameters:
+        pass
+
+    def declare_ports(self):
+        self.log = []
+        return (Port("u"),), (Port("y"),)
+
+    def step(self, t, dt):
+        self.log.append((round(t * 1000, 6), float(self.inputs["u"][0])))
+        self.outputs["y"][:] = self.inputs["u"]
+
+
+class Delay(Probe):
+    """y(t + dt) = u(t): not feed-through."""
+
+    feedthrough = False
+
+
+def _simulate(blocks, connections, end_ms, coupling="jacobi"):
+    simulation = Simulation(blocks, [Connection(*c) for c in connections], coupling=coupling)
+    simulation.setup(0.0)
+    simulation.run(end_ms * 1_000_000)
+    simulation.terminate()
+    return simulation
+
+
+def _ms(x):
+    return int(x * 1_000_000)
+
+
+def test_fast_to_slow_samples_the_latest_value():
+    clock, probe = Clock("clock", _ms(1), None), Probe("probe", _ms(4), None)
+    _simulate([clock, probe], [("clock", "t", "probe", "u")], 12)
+    assert probe.log == [(0.0, 0.0), (4.0, 0.004), (8.0, 0.008), (12.0, 0.012)]
+
+
+def test_slow_to_fast_holds_the_value():
+    clock, probe = Clock("clock", _ms(4), None), Probe("probe", _ms(1), None)
+    _simulate([clock, probe], [("clock", "t", "probe", "u")], 9)
+    assert [v for _, v in probe.log] == [0.0] * 4 + [0.004] * 4 + [0.008] * 2
+
+
+def test_non_multiple_periods_are_refused():
+    clock, probe = Clock("clock", _ms(2), None), Probe("probe", _ms(3), None)
+    with pytest.raises(ScheduleError, match="not integer multiples"):
+        Simulation([clock, probe], [Connection("clock", "t", "probe", "u")])
+
+
+def test_delay_publishes_one_period_later():
+    """A 2-ms non-feed-through block fed at 1 ms: its output at t is its input at t - 2 ms,
+    updated only on its own ticks."""
+    clock, delay, probe = Clock("clock", _ms(1), None), Delay("delay", _ms(2), None), Probe("probe", _ms(1), None)
+    _simulate([clock, delay, probe], [("clock", "t", "delay", "u"), ("delay", "y", "probe", "u")], 6)
+    assert [v for _, v in probe.log] == [0.0, 0.0, 0.0, 0.0, 0.002, 0.002, 0.004]
+
+
+def test_algebraic_loop_is_refused_with_the_cycle_named():
+    a, b = Probe("a", _ms(1), None), Probe("b", _ms(1), None)
+    with pytest.raises(ScheduleError, match="algebraic loop .* a -> b -> a|algebraic loop .* b -> a -> b"):
+        Simulation([a, b], [Connection("a", "y", "b", "u"), Connection("b", "y", "a", "u")])
+
+
+def test_unit_delay_breaks_the_loop():
+    a, d = Probe("a", _ms(1), None), Delay("d", _ms(1), None)
+    _simulate([a, d], [("a", "y", "d", "u"), ("d", "y", "a", "u")], 3)
+    assert a.log == [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)]
+
+
+def test_feedthrough_chain_runs_in_dependency_order():
+    clock, first, second = Clock("clock", _ms(1), None), Probe("first", _ms(1), None), Probe("second", _ms(1), None)
+    # declared out of order: second reads first, first reads clock
+    _simulate([second, first, clock], [("first", "y", "second", "u"), ("clock", "t", "first", "u")], 2)
+    assert second.log == [(0.0, 0.0), (1.0, 0.001), (2.0, 0.002)]
+
+
+def _closed_loop_reference(duration_s=2.0, h=1e-3, m=1.0, k=100.0, c=2.0, x0=0.1, kp=50.0, ki=20.0, kd=5.0,
+                           limit=20.0, ref_duration=1.0):
+    """The same loop computed independently: exact ZOH discretisation by python-control,
+    the PID recursion written out, the quintic reference from its formula."""
+    plant = control.c2d(control.ss([[0.0, 1.0], [-k / m, -c / m]], [[0.0], [1.0 / m]], [[1.0, 0.0]], [[0.0]]), h)
+    ad, bd = np.asarray(plant.A), np.asarray(plant.B)[:, 0]
+    x = np.array([x0, 0.0])
+    integral, previous = 0.0, x0
+    positions = []
+    for step in range(int(round(duration_s / h)) + 1):
+        t = step * h
+        s = min(t / ref_duration, 1.0)
+        reference = 0.1 - 0.1 * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        y = x[0]
+        positions.append(y)
+        error = reference - y
+        unsaturated = kp * error + integral - kd * (y - previous) / h
+        u = min(max(unsaturated, -limit), limit)
+        if not ((unsaturated > limit and error > 0) or (unsaturated < -limit and error < 0)):
+            integral += h * ki * error
+        previous = y
+        x = ad @ x + bd * u
+    return np.array(positions)
+
+
+def test_pid_closed_loop_equals_the_discrete_loop_of_python_control(tmp_path):
+    experiment = load_experiment(EXPERIMENTS / "pid_mass_spring.toml")
+    outcome = run_experiment(experiment, tmp_path, show_progress=False)
+    assert outcome.status == "complete"
+    table = pd.read_csv(tmp_path / "results.csv")
+    expected = _closed_loop_reference()
+    assert len(table) == len(expected)
+    assert np.abs(table["plant.position"].to_numpy() - expected).max() <= 1e-9
+    assert abs(expected[-1]) < 0.01 < abs(expected[0])  # and the loop did regulate
+
+
+def test_runs_are_byte_identical(tmp_path):
+    for name in ("a", "b"):
+        assert run_experiment(load_experiment(EXPERIMENTS / "pid_mass_spring.toml"), tmp_path / name,
+                              show_progress=False).status == "complete"
+    assert (tmp_path / "a" / "results.csv").read_bytes() == (tmp_path / "b" / "results.csv").read_bytes()
+
+
+def test_run_metadata(tmp_path):
+    run_experiment(load_experiment(EXPERIMENTS / "pid_mass_spring.toml"), tmp_path, show_progress=False)
+    metadata = json.loads((tmp_path / "run.json").read_text())
+    assert metadata["status"] == "complete" and metadata["reason"] is None
+    assert metadata["units"]["plant.position"] == "m"
+    assert len(metadata["experiment_sha256"]) == 64
+    assert len(metadata["blocks"]["plant"]["sha256"]) == 64
+    assert metadata["real_time_factor"] > 1.0
+
+
+def test_fmu_error_midway_keeps_rows_and_says_why(tmp_path):
+    """A generated plant that returns fmi2Error once its state passes a threshold."""
+    from plant_models.fmugen import build_fmu
+    from plant_models.fmugen.examples import threshold_error_plant
+
+    fmu = build_fmu(threshold_error_plant(), tmp_path / "fmus")
+    exp_file = tmp_path / "failing.toml"
+    exp_file.write_text(f"""
+[experiment]
+name = "failing"
+duration = 5.0
+[blocks.plant]
+fmu = "{fmu}"
+period = 0.01
+""")
+    outcome = run_experiment(load_experiment(exp_file), tmp_path / "run", show_progress=False)
+    assert outcome.status == "failed" and outcome.exit_code == 1
+    metadata = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert metadata["status"] == "failed"
+    assert "fmi2DoStep returned error" in metadata["reason"]
+    table = pd.read_csv(tmp_path / "run" / "results.csv")
+    assert len(table) == metadata["rows"] > 1
+    assert table["time"].iloc[-1] == pytest.approx(metadata["last_recorded_time_s"])
+    assert table["time"].iloc[-1] < 5.0
+    np.testing.assert_allclose(np.diff(table["time"]), 0.01)
