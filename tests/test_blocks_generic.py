@@ -229,6 +229,7 @@ def test_pid_back_calculation():
 # ---------------------------------------------------------------- transfer function
 
 
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # the reference c2d of "euler"
 @pytest.mark.parametrize("method", ["zoh", "tustin", "foh", "euler", "backward_diff"])
 @pytest.mark.parametrize("num, den", [([0.5, 1.0], [0.05, 1.0]), ([2.0], [1.0, 3.0, 2.0])])
 def test_transfer_function_matches_python_control(method, num, den):

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from scipy.signal import BadCoefficients
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError
@@ -84,8 +86,12 @@ class TransferFunction(PythonBlock):
         import control  # imported here: slow import, only blocks of this type need it
 
         p = self.params
-        self.discrete = control.c2d(control.tf(list(p.numerator), list(p.denominator)), dt, method=p.method)
-        realisation = control.ss(self.discrete)
+        with warnings.catch_warnings():
+            # scipy flags discrete numerators with (exact) leading zeros, e.g. "euler" of a
+            # second-order G; they are stripped and harmless
+            warnings.simplefilter("ignore", BadCoefficients)
+            self.discrete = control.c2d(control.tf(list(p.numerator), list(p.denominator)), dt, method=p.method)
+            realisation = control.ss(self.discrete)
         self._a = np.asarray(realisation.A, dtype=float)
         self._b = np.asarray(realisation.B, dtype=float)[:, 0]
         self._c = np.asarray(realisation.C, dtype=float)[0, :]
