@@ -12,7 +12,6 @@ Output names are the same at every level: ``q``, ``qd``, ``qdd``, ``cable_length
 
 from __future__ import annotations
 
-import math
 import re
 import textwrap
 
@@ -23,8 +22,8 @@ from .physics_c import helpers_c
 LEVELS = ("joint-torque", "ideal-cable", "motor-cable", "split")
 
 #: Default RK4 substep (s) per FMU kind. See ``internal_step_note``.
-INTERNAL_STEP = {"joint-torque": 2.5e-4, "ideal-cable": 2.5e-4, "motor-cable": 2.5e-4,
-                 "split-arm": 2.5e-4, "split-drive": 1.0e-3}
+INTERNAL_STEP = {"joint-torque": 5e-4, "ideal-cable": 5e-4, "motor-cable": 5e-4,
+                 "split-arm": 5e-4, "split-drive": 1.0e-3}
 
 
 def model_name(robot_name: str, kind: str) -> str:
@@ -33,11 +32,6 @@ def model_name(robot_name: str, kind: str) -> str:
     if not base[:1].isalpha():
         base = "r_" + base
     return f"{base}_{kind.replace('-', '_')}"
-
-
-def _hole_angles(n_joints: int) -> list[float]:
-    """φ_kj = 2π(j-1)/3 + 2π(k-1)/(3N), cable c = 3(k-1) + (j-1)."""
-    return [2 * math.pi * j / 3 + 2 * math.pi * k / (3 * n_joints) for k in range(n_joints) for j in range(3)]
 
 
 def _arm_parameters(params) -> list[Variable]:
@@ -50,8 +44,6 @@ def _arm_parameters(params) -> list[Variable]:
         Variable("disc_radius", "parameter", "fixed", "m", g.disc_radius, "r: radius of the circle of disc holes"),
         Variable("drum_to_base_length", "parameter", "fixed", "m", g.drum_to_base_length,
                  "Constant cable length from drum to the base disc"),
-        Variable("hole_angle", "parameter", "fixed", "rad", _hole_angles(n),
-                 "Hole angle phi of each cable in every disc plane", size=3 * n),
         Variable("gravity", "parameter", "tunable", "m/s2", list(g.gravity), "Gravity in the base frame", size=3),
         Variable("link_mass", "parameter", "tunable", "kg", i.link_mass, "Mass of every link"),
         Variable("link_com_offset", "parameter", "tunable", "m", i.link_com_offset,
@@ -127,7 +119,7 @@ _DYNAMICS = """\
 {
     int bad = 0;
     if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
-    if (cd_forward_dynamics(p, X_joint_angle_PTR, X_joint_velocity_PTR, tau, QDD, &bad))
+    if (cd_forward_dynamics(p, cq, sq, X_joint_velocity_PTR, tau, QDD, &bad))
         PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
 }
 """
@@ -135,23 +127,29 @@ _DYNAMICS = """\
 _GEOMETRY_OUT = """\
 for (int i = 0; i < ND; ++i) { Y_q(i) = X_joint_angle(i); Y_qd(i) = X_joint_velocity(i); }
 for (int c = 0; c < NC; ++c) { Y_cable_length(c) = cg.L[c]; Y_cable_velocity(c) = cg.Ld[c]; }
-cd_tip_position(p, X_joint_angle_PTR, Y_tip_position_PTR);
+cd_tip_position(p, cq, sq, Y_tip_position_PTR);
 """
 
 
 def internal_step_note(kind: str, step: float) -> str:
-    if kind in ("motor-cable", "split-arm"):
-        why = ("the stiffest elastic-cable mode of cdrm8 is about 380 rad/s (linearised arm + motors + cables), "
-               "so h*|lambda| ~ 0.1, well inside RK4's stability region (2.8)")
+    if kind in ("motor-cable", "split-arm", "ideal-cable"):
+        why = ("RK4 is stable for h*|lambda| < 2.78: the stiffest elastic-cable mode of cdrm8 is ~380 rad/s, "
+               "but the stiffest dynamics are the hole friction inside its slip band |dL/dt| < v_s, an effective "
+               "damping with eigenvalues down to about -4600 1/s when holding the reference end pose "
+               "(tensions up to 140 N); h = 5e-4 s keeps h*|lambda| <= 2.3")
     elif kind == "split-drive":
         why = "the drive alone is first order in velocity (pole -B_m/J_m = -20 1/s)"
     else:
-        why = "rigid cables: the fastest dynamics are the arm's pendulum modes and hole friction"
+        why = "rigid body chain only; RK4 energy error over 2 s of free swing below 1e-6"
     return f"internal RK4 step {step:g} s ({why})"
 
 
 def _definition(name, description, kind, variables, states, initialize_c, derivatives_c, outputs_c, n) -> PlantDefinition:
     step = INTERNAL_STEP[kind]
+    if kind != "split-drive":
+        trig = "double cq[ND], sq[ND];\ncd_trig(X_joint_angle_PTR, cq, sq);\n"
+        derivatives_c = trig + textwrap.dedent(derivatives_c)
+        outputs_c = trig + textwrap.dedent(outputs_c)
     return PlantDefinition(
         name=name,
         description=f"{description}; {internal_step_note(kind, step)}",
@@ -176,7 +174,7 @@ def joint_torque(params) -> PlantDefinition:
     deriv = "double tau[ND];\nfor (int i = 0; i < ND; ++i) { tau[i] = U_tau(i); DX_joint_angle(i) = X_joint_velocity(i); }\n"
     deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = "double tau[ND];\ncd_cables_t cg;\nfor (int i = 0; i < ND; ++i) tau[i] = U_tau(i);\n"
-    out += "cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);\n" + _GEOMETRY_OUT
+    out += "cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);\n" + _GEOMETRY_OUT
     out += "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = 0.0;\n"
     out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "joint-torque"),
@@ -205,7 +203,7 @@ def ideal_cable(params) -> PlantDefinition:
         if (!isfinite(U_tension(c))) PLANT_ERROR("tension[%d] is not finite", c + 1);
         t[c] = U_tension(c) > 0.0 ? U_tension(c) : 0.0;
     }
-    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     """
     common = textwrap.dedent(common) + _TENSION_FORCES
     deriv = common + "for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);\n"
@@ -223,7 +221,9 @@ if (!(P_axial_stiffness > 0.0)) PLANT_ERROR("axial_stiffness must be > 0 (got %g
 if (P_t_min < 0.0) PLANT_ERROR("t_min must be >= 0 (got %g)", P_t_min);
 {
     cd_cables_t cg;
-    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    double cq[ND], sq[ND];
+    cd_trig(X_joint_angle_PTR, cq, sq);
+    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     /* t_min = (EA / lam0) (L(q0) - lam0)  ->  lam0 = EA L / (EA + t_min) */
     for (int c = 0; c < NC; ++c)
         X_cable_free_length0(c) = P_axial_stiffness * cg.L[c] / (P_axial_stiffness + P_t_min);
@@ -261,7 +261,7 @@ if (!(P_motor_inertia > 0.0)) PLANT_ERROR("motor_inertia must be > 0 (got %g)", 
     cd_cables_t cg;
     double t[NC];
     const double kt = P_drum_radius / P_gear_ratio;
-    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     for (int c = 0; c < NC; ++c) {
         const double lam = X_cable_free_length0(c) - kt * X_motor_angle_state(c);
         if (!(lam > 0.0)) PLANT_ERROR("cable %d: free length %g m <= 0 (wound in beyond its length)", c + 1, lam);
@@ -356,7 +356,7 @@ def split_arm(params) -> PlantDefinition:
     common = """\
     cd_cables_t cg;
     double t[NC];
-    cd_cable_geometry(p, X_joint_angle_PTR, X_joint_velocity_PTR, &cg);
+    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     for (int c = 0; c < NC; ++c) {
         const double lam = X_cable_free_length0(c) + U_cable_payout(c);
         if (!isfinite(lam) || !isfinite(U_cable_payout_velocity(c))) PLANT_ERROR("payout of cable %d is not finite", c + 1);

@@ -21,11 +21,24 @@ cable c = 3k + m drives universal joint k (0-based).  ``NJ`` is substituted per 
 
 from __future__ import annotations
 
+import math
+
 HELPERS_C = r"""
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("O3") /* the physics is small fixed-size loops: unrolling pays */
+#endif
 #define NJ @NJ@
 #define ND (2 * NJ)
 #define NC (3 * NJ)
 #ifdef P_link_pitch /* arm physics (not in the drive unit) */
+/* unit hole directions (cos, sin of the hole angle phi_kj = 2pi(j-1)/3 + 2pi(k-1)/(3N)) */
+static const double cd_hole_cos[NC] = @HOLE_COS@;
+static const double cd_hole_sin[NC] = @HOLE_SIN@;
+
+static void cd_trig(const double *q, double *cq, double *sq)
+{
+    for (int j = 0; j < ND; ++j) { cq[j] = cos(q[j]); sq[j] = sin(q[j]); }
+}
 
 /* ---------- small 3-vector / 3x3 (row-major) helpers ---------- */
 static void cd_cross(const double a[3], const double b[3], double o[3])
@@ -35,10 +48,9 @@ static void cd_cross(const double a[3], const double b[3], double o[3])
     o[2] = a[0] * b[1] - a[1] * b[0];
 }
 
-/* R = Ry(a) Rz(b) and its partial derivatives; row-major 3x3 */
-static void cd_ujoint(double a, double b, double R[9], double Ra[9], double Rb[9])
+/* R = Ry(a) Rz(b) and its partial derivatives (from cos/sin of a, b); row-major 3x3 */
+static void cd_ujoint(double ca, double sa, double cb, double sb, double R[9], double Ra[9], double Rb[9])
 {
-    double ca = cos(a), sa = sin(a), cb = cos(b), sb = sin(b);
     R[0] = ca * cb;  R[1] = -ca * sb; R[2] = sa;
     R[3] = sb;       R[4] = cb;       R[5] = 0.0;
     R[6] = -sa * cb; R[7] = sa * sb;  R[8] = ca;
@@ -60,14 +72,14 @@ typedef struct {
     double cprox[NC][NJ];  /* cos of the bend at the hole after crossing i */
 } cd_cables_t;
 
-static void cd_cable_geometry(const double *p, const double *q, const double *qd, cd_cables_t *cg)
+static void cd_cable_geometry(const double *p, const double *cq, const double *sq, const double *qd, cd_cables_t *cg)
 {
     double R[NJ][9], Ra[NJ][9], Rb[NJ][9];
     const double a = P_disc_offset, r = P_disc_radius, ell = P_link_pitch;
-    for (int i = 0; i < NJ; ++i) cd_ujoint(q[2 * i], q[2 * i + 1], R[i], Ra[i], Rb[i]);
+    for (int i = 0; i < NJ; ++i) cd_ujoint(cq[2 * i], sq[2 * i], cq[2 * i + 1], sq[2 * i + 1], R[i], Ra[i], Rb[i]);
     for (int c = 0; c < NC; ++c) {
         const int k = c / 3;
-        const double py = r * cos(P_hole_angle(c)), pz = r * sin(P_hole_angle(c));
+        const double py = r * cd_hole_cos[c], pz = r * cd_hole_sin[c];
         double len = P_drum_to_base_length + k * (ell - 2.0 * a), ld = 0.0;
         for (int i = 0; i <= k; ++i) {
             const double *Ri = R[i], *A = Ra[i], *B = Rb[i];
@@ -75,17 +87,17 @@ static void cd_cable_geometry(const double *p, const double *q, const double *qd
             double v0 = Ri[0] * a + Ri[1] * py + Ri[2] * pz + a;
             double v1 = Ri[3] * a + Ri[4] * py + Ri[5] * pz - py;
             double v2 = Ri[6] * a + Ri[7] * py + Ri[8] * pz - pz;
-            double d = sqrt(v0 * v0 + v1 * v1 + v2 * v2);
-            double ga = (v0 * (A[0] * a + A[1] * py + A[2] * pz) + v1 * (A[3] * a + A[4] * py + A[5] * pz)
-                         + v2 * (A[6] * a + A[7] * py + A[8] * pz)) / d;
-            double gb = (v0 * (B[0] * a + B[1] * py + B[2] * pz) + v1 * (B[3] * a + B[4] * py + B[5] * pz)
-                         + v2 * (B[6] * a + B[7] * py + B[8] * pz)) / d;
+            const double d = sqrt(v0 * v0 + v1 * v1 + v2 * v2), id = 1.0 / d;
+            const double ga = (v0 * (A[0] * a + A[1] * py + A[2] * pz) + v1 * (A[3] * a + A[4] * py + A[5] * pz)
+                               + v2 * (A[6] * a + A[7] * py + A[8] * pz)) * id;
+            const double gb = (v0 * (B[0] * a + B[1] * py + B[2] * pz) + v1 * (B[3] * a + B[4] * py + B[5] * pz)
+                               + v2 * (B[6] * a + B[7] * py + B[8] * pz)) * id;
             len += d;
             ld += ga * qd[2 * i] + gb * qd[2 * i + 1];
             cg->ga[c][i] = ga;
             cg->gb[c][i] = gb;
-            cg->cdist[c][i] = v0 / d;                                    /* x̂ of link i-1 vs v/d */
-            cg->cprox[c][i] = (v0 * Ri[0] + v1 * Ri[3] + v2 * Ri[6]) / d; /* v/d vs R_i x̂ */
+            cg->cdist[c][i] = v0 * id;                                    /* x̂ of link i-1 vs v/d */
+            cg->cprox[c][i] = (v0 * Ri[0] + v1 * Ri[3] + v2 * Ri[6]) * id; /* v/d vs R_i x̂ */
         }
         cg->L[c] = len;
         cg->Ld[c] = ld;
@@ -123,202 +135,148 @@ static void cd_cable_forces(const double *p, const cd_cables_t *cg, const double
 }
 #endif /* P_hole_coefficient */
 
-/* ---------- rigid-body chain ---------- */
-/* Body j spatial inertia about its own origin: mass m, first moment h = m*com, rotational I. */
-static void cd_body_inertia(const double *p, int j, double *m, double h[3], double I[9])
+/* ---------- rigid-body chain, world-frame spatial algebra ----------
+   Spatial motion vectors (w, v) and forces (n, f) are in base coordinates about the base
+   origin; a body's spatial inertia about the origin is (m, h = m c, I_O). */
+typedef struct { double m, h[3], I[9]; } cd_inertia_t;
+
+static void cd_inertia_add(cd_inertia_t *acc, double m, const double c[3], const double R[9], const double Id[3])
 {
-    for (int e = 0; e < 9; ++e) I[e] = 0.0;
-    h[0] = h[1] = h[2] = 0.0;
-    if (j % 2 == 0) {
-        *m = P_cross_mass;
-        I[0] = P_cross_inertia(0); I[4] = P_cross_inertia(1); I[8] = P_cross_inertia(2);
-    } else {
-        const double mL = P_link_mass, cx = P_link_com_offset;
-        *m = mL;
-        h[0] = mL * cx;
-        I[0] = P_link_inertia(0);
-        I[4] = P_link_inertia(1) + mL * cx * cx;
-        I[8] = P_link_inertia(2) + mL * cx * cx;
-        if (j == ND - 1 && P_payload_mass != 0.0) { /* point mass at the tip, (ell, 0, 0) */
-            const double mp = P_payload_mass, ell = P_link_pitch;
-            *m += mp;
-            h[0] += mp * ell;
-            I[4] += mp * ell * ell;
-            I[8] += mp * ell * ell;
+    /* R diag(Id) R^T + m (|c|^2 1 - c c^T) */
+    const double cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+    for (int r = 0; r < 3; ++r)
+        for (int k = r; k < 3; ++k) {
+            double v = Id[0] * R[3 * r] * R[3 * k] + Id[1] * R[3 * r + 1] * R[3 * k + 1] + Id[2] * R[3 * r + 2] * R[3 * k + 2];
+            v += m * ((r == k ? cc : 0.0) - c[r] * c[k]);
+            acc->I[3 * r + k] += v;
+            if (k != r) acc->I[3 * k + r] += v;
         }
-    }
+    acc->m += m;
+    acc->h[0] += m * c[0]; acc->h[1] += m * c[1]; acc->h[2] += m * c[2];
 }
 
-/* Joint j transform parent -> body j: E = Rot(axis, q)^T (row-major), r = origin of body j in
-   parent coordinates (only along x, r = ell for the pitch joints of universal joints 2..NJ). */
-typedef struct { double E[ND][9]; double rx[ND]; } cd_chain_t;
-
-static void cd_chain(const double *p, const double *q, cd_chain_t *ch)
+/* I * (w, v) = (I_O w + h x v, m v - h x w) */
+static void cd_inertia_apply(const cd_inertia_t *in, const double x[6], double o[6])
 {
+    const double *I = in->I, *h = in->h;
+    o[0] = I[0] * x[0] + I[1] * x[1] + I[2] * x[2] + h[1] * x[5] - h[2] * x[4];
+    o[1] = I[3] * x[0] + I[4] * x[1] + I[5] * x[2] + h[2] * x[3] - h[0] * x[5];
+    o[2] = I[6] * x[0] + I[7] * x[1] + I[8] * x[2] + h[0] * x[4] - h[1] * x[3];
+    o[3] = in->m * x[3] - (h[1] * x[2] - h[2] * x[1]);
+    o[4] = in->m * x[4] - (h[2] * x[0] - h[0] * x[2]);
+    o[5] = in->m * x[5] - (h[0] * x[1] - h[1] * x[0]);
+}
+
+/* World kinematics of the chain: screw S_j = (w_j, p_j x w_j) of every joint and the body
+   inertias about the base origin. */
+typedef struct { double S[ND][6]; cd_inertia_t body[ND]; } cd_chain_t;
+
+static void cd_chain(const double *p, const double *cq, const double *sq, cd_chain_t *ch)
+{
+    double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, pos[3] = {0, 0, 0};
+    const double ell = P_link_pitch;
     for (int j = 0; j < ND; ++j) {
-        double c = cos(q[j]), s = sin(q[j]);
-        double *E = ch->E[j];
-        if (j % 2 == 0) { /* Ry(q)^T */
-            E[0] = c;  E[1] = 0.0; E[2] = -s;
-            E[3] = 0.0; E[4] = 1.0; E[5] = 0.0;
-            E[6] = s;  E[7] = 0.0; E[8] = c;
-        } else {          /* Rz(q)^T */
-            E[0] = c;  E[1] = s;   E[2] = 0.0;
-            E[3] = -s; E[4] = c;   E[5] = 0.0;
-            E[6] = 0.0; E[7] = 0.0; E[8] = 1.0;
+        const double c = cq[j], s = sq[j];
+        double Rn[9];
+        double *S = ch->S[j];
+        if (j % 2 == 0) {
+            if (j > 0) { pos[0] += ell * R[0]; pos[1] += ell * R[3]; pos[2] += ell * R[6]; }
+            S[0] = R[1]; S[1] = R[4]; S[2] = R[7]; /* world y axis of the parent */
+            for (int r = 0; r < 3; ++r) { /* R Ry(q) */
+                Rn[3 * r] = R[3 * r] * c - R[3 * r + 2] * s;
+                Rn[3 * r + 1] = R[3 * r + 1];
+                Rn[3 * r + 2] = R[3 * r] * s + R[3 * r + 2] * c;
+            }
+        } else {
+            S[0] = R[2]; S[1] = R[5]; S[2] = R[8]; /* world z axis of the cross */
+            for (int r = 0; r < 3; ++r) { /* R Rz(q) */
+                Rn[3 * r] = R[3 * r] * c + R[3 * r + 1] * s;
+                Rn[3 * r + 1] = -R[3 * r] * s + R[3 * r + 1] * c;
+                Rn[3 * r + 2] = R[3 * r + 2];
+            }
         }
-        ch->rx[j] = (j % 2 == 0 && j > 0) ? P_link_pitch : 0.0;
+        for (int e = 0; e < 9; ++e) R[e] = Rn[e];
+        cd_cross(pos, S, S + 3);
+        cd_inertia_t *b = &ch->body[j];
+        b->m = 0.0; b->h[0] = b->h[1] = b->h[2] = 0.0;
+        for (int e = 0; e < 9; ++e) b->I[e] = 0.0;
+        if (j % 2 == 0) {
+            double Id[3] = {P_cross_inertia(0), P_cross_inertia(1), P_cross_inertia(2)};
+            cd_inertia_add(b, P_cross_mass, pos, R, Id);
+        } else {
+            double Id[3] = {P_link_inertia(0), P_link_inertia(1), P_link_inertia(2)};
+            const double cx = P_link_com_offset;
+            double com[3] = {pos[0] + cx * R[0], pos[1] + cx * R[3], pos[2] + cx * R[6]};
+            cd_inertia_add(b, P_link_mass, com, R, Id);
+            if (j == ND - 1 && P_payload_mass != 0.0) { /* point mass at the tip */
+                double zero[3] = {0, 0, 0};
+                double tip[3] = {pos[0] + ell * R[0], pos[1] + ell * R[3], pos[2] + ell * R[6]};
+                cd_inertia_add(b, P_payload_mass, tip, R, zero);
+            }
+        }
     }
 }
 
-static void cd_mv(const double E[9], const double v[3], double o[3])
+static double cd_dot6(const double a[6], const double b[6])
 {
-    o[0] = E[0] * v[0] + E[1] * v[1] + E[2] * v[2];
-    o[1] = E[3] * v[0] + E[4] * v[1] + E[5] * v[2];
-    o[2] = E[6] * v[0] + E[7] * v[1] + E[8] * v[2];
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5];
 }
 
-static void cd_mtv(const double E[9], const double v[3], double o[3])
-{
-    o[0] = E[0] * v[0] + E[3] * v[1] + E[6] * v[2];
-    o[1] = E[1] * v[0] + E[4] * v[1] + E[7] * v[2];
-    o[2] = E[2] * v[0] + E[5] * v[1] + E[8] * v[2];
-}
-
-/* motion vector (w, v) from parent to child coordinates: w' = E w, v' = E (v - r x w) */
-static void cd_xmotion(const double E[9], double rx, const double in[6], double out[6])
-{
-    double t[3] = {in[3], in[4] + rx * in[2], in[5] - rx * in[1]}; /* v - r x w, r = (rx,0,0) */
-    cd_mv(E, in, out);
-    cd_mv(E, t, out + 3);
-}
-
-/* force vector (n, f) from child to parent coordinates: f' = E^T f, n' = E^T n + r x f' */
-static void cd_xforce_t(const double E[9], double rx, const double in[6], double out[6])
-{
-    cd_mtv(E, in + 3, out + 3);
-    cd_mtv(E, in, out);
-    out[1] += -rx * out[5];
-    out[2] += rx * out[4];
-}
-
-/* bias[j] = (C(q,qd) qd + G(q))_j by RNEA with qdd = 0 and base acceleration -g */
+/* bias = C(q,qd) qd + G(q) by Newton-Euler (qdd = 0, base accelerating at -g) */
 static void cd_bias(const double *p, const cd_chain_t *ch, const double *qd, double *bias)
 {
-    double v[ND][6], f[ND][6];
-    double vp[6] = {0, 0, 0, 0, 0, 0};
-    double ap[6] = {0, 0, 0, -P_gravity(0), -P_gravity(1), -P_gravity(2)};
+    double v[6] = {0, 0, 0, 0, 0, 0};
+    double a[6] = {0, 0, 0, -P_gravity(0), -P_gravity(1), -P_gravity(2)};
+    double f[ND][6];
     for (int j = 0; j < ND; ++j) {
-        const int ax = (j % 2 == 0) ? 1 : 2;
-        double *vj = v[j], aj[6], m, h[3], I[9];
-        cd_xmotion(ch->E[j], ch->rx[j], vp, vj);
-        vj[ax] += qd[j];
-        cd_xmotion(ch->E[j], ch->rx[j], ap, aj);
-        /* + v_j x (S qd_j): (w x e, v x e) * qd */
-        {
-            double e[3] = {0, 0, 0}, o[3];
-            e[ax] = qd[j];
-            cd_cross(vj, e, o);
-            aj[0] += o[0]; aj[1] += o[1]; aj[2] += o[2];
-            cd_cross(vj + 3, e, o);
-            aj[3] += o[0]; aj[4] += o[1]; aj[5] += o[2];
-        }
-        cd_body_inertia(p, j, &m, h, I);
-        /* I * x = (I w + h x v, m v - h x w) */
-        double Ia[6], Iv[6], t3[3], t4[3];
-        cd_mv(I, aj, Ia); cd_cross(h, aj + 3, t3);
-        cd_cross(h, aj, t4);
-        Ia[0] += t3[0]; Ia[1] += t3[1]; Ia[2] += t3[2];
-        Ia[3] = m * aj[3] - t4[0]; Ia[4] = m * aj[4] - t4[1]; Ia[5] = m * aj[5] - t4[2];
-        cd_mv(I, vj, Iv); cd_cross(h, vj + 3, t3);
-        cd_cross(h, vj, t4);
-        Iv[0] += t3[0]; Iv[1] += t3[1]; Iv[2] += t3[2];
-        Iv[3] = m * vj[3] - t4[0]; Iv[4] = m * vj[4] - t4[1]; Iv[5] = m * vj[5] - t4[2];
-        /* v x* (I v) = (w x n + v x f, w x f) */
-        double o1[3], o2[3], o3[3];
-        cd_cross(vj, Iv, o1);
-        cd_cross(vj + 3, Iv + 3, o2);
-        cd_cross(vj, Iv + 3, o3);
-        for (int e = 0; e < 3; ++e) {
-            f[j][e] = Ia[e] + o1[e] + o2[e];
-            f[j][3 + e] = Ia[3 + e] + o3[e];
-        }
-        for (int e = 0; e < 6; ++e) { vp[e] = vj[e]; ap[e] = aj[e]; }
+        const double *S = ch->S[j];
+        double sv[6], o[3], o2[3], Ia[6], Iv[6];
+        for (int e = 0; e < 6; ++e) { sv[e] = S[e] * qd[j]; v[e] += sv[e]; }
+        /* a += v x sv = (w x sw, w x sl + vl x sw) */
+        cd_cross(v, sv, o); a[0] += o[0]; a[1] += o[1]; a[2] += o[2];
+        cd_cross(v, sv + 3, o); cd_cross(v + 3, sv, o2);
+        a[3] += o[0] + o2[0]; a[4] += o[1] + o2[1]; a[5] += o[2] + o2[2];
+        cd_inertia_apply(&ch->body[j], a, Ia);
+        cd_inertia_apply(&ch->body[j], v, Iv);
+        /* f = I a + v x* (I v) = ... + (w x n + vl x fl, w x fl) */
+        cd_cross(v, Iv, o); cd_cross(v + 3, Iv + 3, o2);
+        f[j][0] = Ia[0] + o[0] + o2[0]; f[j][1] = Ia[1] + o[1] + o2[1]; f[j][2] = Ia[2] + o[2] + o2[2];
+        cd_cross(v, Iv + 3, o);
+        f[j][3] = Ia[3] + o[0]; f[j][4] = Ia[4] + o[1]; f[j][5] = Ia[5] + o[2];
     }
     for (int j = ND - 1; j >= 0; --j) {
-        const int ax = (j % 2 == 0) ? 1 : 2;
-        bias[j] = f[j][ax];
-        if (j > 0) {
-            double fp[6];
-            cd_xforce_t(ch->E[j], ch->rx[j], f[j], fp);
-            for (int e = 0; e < 6; ++e) f[j - 1][e] += fp[e];
-        }
+        if (j < ND - 1) for (int e = 0; e < 6; ++e) f[j][e] += f[j + 1][e];
+        bias[j] = cd_dot6(ch->S[j], f[j]);
     }
 }
 
-/* Mass matrix (full, row-major ND x ND) by the composite-rigid-body algorithm. */
-static void cd_mass_matrix(const double *p, const cd_chain_t *ch, double *M)
+/* Mass matrix (row-major ND x ND) by composite rigid bodies: M_ij = S_i . (Ic_j S_j), i <= j */
+static void cd_mass_matrix(const cd_chain_t *ch, double *M)
 {
-    double cm[ND], ch_[ND][3], cI[ND][9];
-    for (int j = 0; j < ND; ++j) cd_body_inertia(p, j, &cm[j], ch_[j], cI[j]);
-    /* composite inertias, tip to base: Ic_{j-1} += X_j^T Ic_j X_j */
-    for (int j = ND - 1; j > 0; --j) {
-        const double *E = ch->E[j];
-        const double m = cm[j], rx = ch->rx[j];
-        double hp[3], T[9], Ip[9];
-        cd_mtv(E, ch_[j], hp); /* E^T h */
-        /* Ip = E^T I E: T = I E, then Ip = E^T T */
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c)
-                T[3 * r + c] = cI[j][3 * r + 0] * E[c] + cI[j][3 * r + 1] * E[3 + c] + cI[j][3 * r + 2] * E[6 + c];
-        for (int r = 0; r < 3; ++r)
-            for (int c = 0; c < 3; ++c)
-                Ip[3 * r + c] = E[r] * T[c] + E[3 + r] * T[3 + c] + E[6 + r] * T[6 + c];
-        if (rx != 0.0) {
-            /* - m [r]x^2 - [r]x[h']x - [h']x[r]x with r = (rx, 0, 0) */
-            Ip[4] += m * rx * rx;
-            Ip[8] += m * rx * rx;
-            /* [r]x[h]x + [h]x[r]x = r h^T + h r^T - 2 (r.h) 1 */
-            /* (0,0): 2 rx h0 - 2 rx h0 = 0 */
-            Ip[4] += 2.0 * rx * hp[0];
-            Ip[8] += 2.0 * rx * hp[0];
-            Ip[1] -= rx * hp[1]; Ip[3] -= rx * hp[1];
-            Ip[2] -= rx * hp[2]; Ip[6] -= rx * hp[2];
-            hp[0] += m * rx;
+    cd_inertia_t ic = ch->body[ND - 1];
+    for (int j = ND - 1; j >= 0; --j) {
+        if (j < ND - 1) {
+            const cd_inertia_t *b = &ch->body[j];
+            ic.m += b->m;
+            for (int e = 0; e < 3; ++e) ic.h[e] += b->h[e];
+            for (int e = 0; e < 9; ++e) ic.I[e] += b->I[e];
         }
-        cm[j - 1] += m;
-        for (int e = 0; e < 3; ++e) ch_[j - 1][e] += hp[e];
-        for (int e = 0; e < 9; ++e) cI[j - 1][e] += Ip[e];
-    }
-    for (int j = 0; j < ND; ++j) {
-        const int ax = (j % 2 == 0) ? 1 : 2;
-        /* F = Ic_j S_j = (I e_ax, -h x e_ax) */
-        double F[6], e[3] = {0, 0, 0}, o[3];
-        e[ax] = 1.0;
-        F[0] = cI[j][0 + ax]; F[1] = cI[j][3 + ax]; F[2] = cI[j][6 + ax];
-        cd_cross(ch_[j], e, o);
-        F[3] = -o[0]; F[4] = -o[1]; F[5] = -o[2];
-        M[j * ND + j] = F[ax];
-        for (int i = j - 1; i >= 0; --i) {
-            double G[6];
-            cd_xforce_t(ch->E[i + 1], ch->rx[i + 1], F, G);
-            for (int k = 0; k < 6; ++k) F[k] = G[k];
-            const int axi = (i % 2 == 0) ? 1 : 2;
-            M[i * ND + j] = M[j * ND + i] = F[axi];
-        }
+        double F[6];
+        cd_inertia_apply(&ic, ch->S[j], F);
+        for (int i = 0; i <= j; ++i) M[i * ND + j] = M[j * ND + i] = cd_dot6(ch->S[i], F);
     }
 }
 
 /* qdd = M^-1 (tau - bias - F_v qd); tau holds the applied (joint or cable) torques.
    Returns 0 on success, 1 if M is not positive definite (pivot index in *bad). */
-static int cd_forward_dynamics(const double *p, const double *q, const double *qd, const double *tau,
-                               double *qdd, int *bad)
+static int cd_forward_dynamics(const double *p, const double *cq, const double *sq, const double *qd,
+                               const double *tau, double *qdd, int *bad)
 {
     cd_chain_t ch;
     double M[ND * ND], b[ND];
-    cd_chain(p, q, &ch);
+    cd_chain(p, cq, sq, &ch);
     cd_bias(p, &ch, qd, b);
-    cd_mass_matrix(p, &ch, M);
+    cd_mass_matrix(&ch, M);
     for (int j = 0; j < ND; ++j) b[j] = tau[j] - b[j] - P_joint_viscous * qd[j];
     /* Cholesky M = L L^T in place (lower triangle) */
     for (int j = 0; j < ND; ++j) {
@@ -347,12 +305,12 @@ static int cd_forward_dynamics(const double *p, const double *q, const double *q
 }
 
 /* tip position in the base frame: joint centres advance by ell along each link's x axis */
-static void cd_tip_position(const double *p, const double *q, double tip[3])
+static void cd_tip_position(const double *p, const double *cq, const double *sq, double tip[3])
 {
     double Rc[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, pos[3] = {0, 0, 0};
     for (int i = 0; i < NJ; ++i) {
         double R[9], Ra[9], Rb[9], T[9];
-        cd_ujoint(q[2 * i], q[2 * i + 1], R, Ra, Rb);
+        cd_ujoint(cq[2 * i], sq[2 * i], cq[2 * i + 1], sq[2 * i + 1], R, Ra, Rb);
         for (int r = 0; r < 3; ++r)
             for (int c = 0; c < 3; ++c)
                 T[3 * r + c] = Rc[3 * r] * R[c] + Rc[3 * r + 1] * R[3 + c] + Rc[3 * r + 2] * R[6 + c];
@@ -386,6 +344,14 @@ static double cd_elastic_tension(const double *p, double L, double Ld, double la
 """
 
 
+def hole_angles(n_joints: int) -> list[float]:
+    """φ_kj = 2π(j-1)/3 + 2π(k-1)/(3N) for cable c = 3(k-1) + (j-1) (MODELS.md §1)."""
+    return [2 * math.pi * j / 3 + 2 * math.pi * k / (3 * n_joints) for k in range(n_joints) for j in range(3)]
+
+
 def helpers_c(n_joints: int) -> str:
     """The physics helpers for a CDRM with ``n_joints`` universal joints."""
-    return HELPERS_C.replace("@NJ@", str(int(n_joints)))
+    phi = hole_angles(n_joints)
+    cos_ = "{" + ", ".join(repr(math.cos(x)) for x in phi) + "}"
+    sin_ = "{" + ", ".join(repr(math.sin(x)) for x in phi) + "}"
+    return HELPERS_C.replace("@NJ@", str(int(n_joints))).replace("@HOLE_COS@", cos_).replace("@HOLE_SIN@", sin_)
