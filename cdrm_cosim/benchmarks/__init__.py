@@ -3,8 +3,9 @@
 Each module has ``add_arguments(parser)`` and ``run(args)`` returning JSON-able rows.
 """
 
-from cdrm_cosim.benchmarks import inverse_dynamics
+from cdrm_cosim.benchmarks import fmu_step, inverse_dynamics
 
 TARGETS = {
     "inverse-dynamics": inverse_dynamics,
+    "fmus": fmu_step,
 }
