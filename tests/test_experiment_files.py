@@ -1,0 +1,114 @@
+"""Malformed experiment files: each is refused before anything runs, with one line naming
+the file, the key and the reason, and exit code 2."""
+
+import subprocess
+import sys
+
+import pytest
+
+from cdrm_cosim import cli
+
+GOOD = """
+connections = ["ref.q -> pid.reference", "plant.position -> pid.measurement", "pid.command -> plant.force"]
+
+[experiment]
+name = "good"
+duration = 0.1
+
+[blocks.ref]
+type = "quintic"
+period = 0.001
+params = { start = [0.1], end = [0.0], duration = 0.05 }
+
+[blocks.pid]
+type = "pid"
+period = 0.001
+params = { kp = [50.0], ki = [1.0], kd = [1.0] }
+
+[blocks.plant]
+plant = "examples/mass_spring_damper"
+period = 0.001
+start = { x0 = 0.1 }
+"""
+
+# (name, text replaced, replacement, fragment of the expected message)
+CASES = [
+    ("unknown top-level key", "[experiment]", "colour = 3\n[experiment]", "colour: unknown key"),
+    ("unknown experiment key", 'name = "good"', 'name = "good"\nspeed = 2', "experiment.speed: unknown key"),
+    ("missing name", 'name = "good"\n', "", "experiment.name: missing required key"),
+    ("negative duration", "duration = 0.1", "duration = -1.0", "experiment.duration: must be > 0"),
+    ("duration as text", "duration = 0.1", 'duration = "long"', "experiment.duration: must be a number"),
+    ("bad coupling", "duration = 0.1", 'duration = 0.1\ncoupling = "magic"', "experiment.coupling: must be one of"),
+    ("unknown block type", 'type = "pid"', 'type = "pidd"', "blocks.pid.type: unknown block type 'pidd'"),
+    ("block without kind", 'type = "quintic"\n', "", "blocks.ref: needs exactly one of"),
+    ("block with two kinds", 'type = "pid"', 'type = "pid"\nfmu = "x.fmu"', "blocks.pid: needs exactly one of"),
+    ("missing FMU file", 'plant = "examples/mass_spring_damper"', 'fmu = "nowhere.fmu"', "blocks.plant.fmu: file not found"),
+    ("unknown plant", 'plant = "examples/mass_spring_damper"', 'plant = "examples/pendulum"', "blocks.plant.plant: unknown plant"),
+    ("unknown FMU variable", "start = { x0 = 0.1 }", "start = { x9 = 0.1 }", "no variable named 'x9'"),
+    ("bad block parameter", "kp = [50.0]", "kp = [50.0], kq = [1.0]", "blocks.pid.params.kq: unknown key"),
+    ("parameter of wrong type", "kp = [50.0]", 'kp = "high"', "blocks.pid.params.kp: must be a list of numbers"),
+    ("zero period", "period = 0.001\nparams = { kp", "period = 0.0\nparams = { kp", "blocks.pid.period: must be > 0"),
+    ("period not in whole ns", "period = 0.001\nparams = { kp", "period = 1e-10\nparams = { kp", "not a whole number of nanoseconds"),
+    ("rates not multiples", "period = 0.001\nparams = { kp", "period = 0.0015\nparams = { kp", "not integer multiples"),
+    ("connection without arrow", '"ref.q -> pid.reference"', '"ref.q pid.reference"', "connections[0]: expected 'source.port -> target.port'"),
+    ("connection to missing block", '"ref.q -> pid.reference"', '"ref.q -> pdi.reference"', "connections[0]: no block named 'pdi'"),
+    ("connection to missing port", '"ref.q -> pid.reference"', '"ref.q -> pid.setpoint"', "block 'pid' has no input 'setpoint'"),
+    ("connection from an input", '"ref.q -> pid.reference"', '"pid.reference -> pid.reference"', "block 'pid' has no output 'reference'"),
+    ("input driven twice", '"ref.q -> pid.reference"', '"ref.q -> pid.reference", "ref.qd -> pid.reference"', "already driven by"),
+    ("size mismatch", "start = [0.1], end = [0.0]", "start = [0.1, 0.0], end = [0.0, 0.0]", "size mismatch"),
+    ("algebraic loop", '"pid.command -> plant.force"', '"pid.command -> plant.force", "pid.command -> sat.u", "sat.y -> pid.measurement"',
+     "algebraic loop"),
+    ("event for missing block", "[blocks.ref]", "[[events]]\ntime = 0.05\ntarget = \"ghost.k\"\nvalue = 1.0\n\n[blocks.ref]",
+     "events[0].target: no block named 'ghost'"),
+    ("event off the tick", "[blocks.ref]", "[[events]]\ntime = 0.0505\ntarget = \"plant.k\"\nvalue = 1.0\n\n[blocks.ref]",
+     "not on the base tick"),
+    ("unknown output signal", "[blocks.ref]", '[outputs]\nsignals = ["plant.height"]\n\n[blocks.ref]', "outputs.signals[0]: no output 'plant.height'"),
+    ("zero decimation", "[blocks.ref]", "[outputs]\ndecimation = 0\n\n[blocks.ref]", "outputs.decimation: must be > 0"),
+    ("bad TOML", "[blocks.pid]", "[blocks.pid", "invalid TOML"),
+]
+
+
+def _write(tmp_path, name, old, new):
+    assert old in GOOD, name
+    text = GOOD.replace(old, new, 1)
+    if name == "algebraic loop":
+        text = text.replace('"plant.position -> pid.measurement", ', "")
+        text += '\n[blocks.sat]\ntype = "saturation"\nperiod = 0.001\nparams = { lower = [-1.0], upper = [1.0] }\n'
+    path = tmp_path / "exp.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_good_file_validates(tmp_path, capsys):
+    path = tmp_path / "exp.toml"
+    path.write_text(GOOD)
+    assert cli.main(["validate", str(path)]) == 0
+    assert "ok" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name, old, new, fragment", CASES, ids=[c[0] for c in CASES])
+def test_malformed_experiment_is_one_line_error(tmp_path, capsys, name, old, new, fragment):
+    path = _write(tmp_path, name, old, new)
+    assert cli.main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert str(path) in err
+    assert fragment in err
+
+
+def test_run_refuses_bad_file_with_exit_code_2_and_no_traceback(tmp_path):
+    path = _write(tmp_path, "unknown block type", 'type = "pid"', 'type = "pidd"')
+    done = subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", "run", str(path), "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr and done.stderr.strip().count("\n") == 0
+    assert not (tmp_path / "r").exists()  # nothing ran
+
+
+def test_set_overrides_a_value(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(GOOD)
+    done = subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", "run", str(path), "--out", str(tmp_path / "r"),
+                           "--set", "experiment.duration=0.05", "--no-figures"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert len((tmp_path / "r" / "results.csv").read_text().splitlines()) == 1 + 51
