@@ -89,13 +89,16 @@ def test_exponential_two_phase_kntu():
 
 
 def test_exponential_offset_and_start():
-    block = make("exponential", {"amplitude": [1.0, 2.0], "rate": [2.0], "offset": [0.5], "t_start": 1.0})
+    table = {"amplitude": [1.0, 2.0], "rate": [2.0], "offset": [0.5], "t_start": 1.0, "hold_time": 3.0}
+    block = make("exponential", table)
     q, qd, _ = evaluate(block, 0.5)
     np.testing.assert_allclose(q, 0.5)
     np.testing.assert_allclose(qd, 0.0)
     q, _, _ = evaluate(block, 2.0)
     np.testing.assert_allclose(q, 0.5 + np.array([1.0, 2.0]) * (1 - math.exp(-2.0)), rtol=1e-14)
-    assert_derivatives_consistent(block, [1.3, 3.0])
+    q, _, _ = evaluate(block, 5.0)  # decay phase, 1 s after hold_time: back towards the offset
+    np.testing.assert_allclose(q, 0.5 + np.array([1.0, 2.0]) * math.exp(-2.0), rtol=1e-14)
+    assert_derivatives_consistent(block, [1.3, 3.0, 4.5])
 
 
 def test_sinusoid_kntu_and_derivatives():
@@ -335,8 +338,8 @@ def test_quantizer_rounds_to_nearest_multiple():
         assert np.all(np.abs(o["y"] - v) <= res / 2 + 1e-15)
         np.testing.assert_allclose(o["y"] / res, np.round(o["y"] / res), atol=1e-9)  # a multiple
     block = make("quantizer", {"resolution": [0.5]})
-    out = run(block, [{"u": [v]} for v in (0.2, 0.26, 0.74, -0.26, 1.0)], 1e-3)
-    assert [o["y"][0] for o in out] == [0.0, 0.5, 0.5, -0.5, 1.0]
+    out = run(block, [{"u": [v]} for v in (0.2, 0.26, 0.74, -0.26, 1.0, 0.25, -0.25, 0.75)], 1e-3)
+    assert [o["y"][0] for o in out] == [0.0, 0.5, 0.5, -0.5, 1.0, 0.5, 0.0, 1.0]  # ties go up
 
 
 def noise_sequence(seed, steps=4000, std=(0.01, 0.5, 2.0)):
