@@ -28,6 +28,17 @@ class ConfigError(ValueError):
         super().__init__(where + reason)
 
 
+class ParameterError(ValueError):
+    """A cross-field error raised by a parameter dataclass's ``__post_init__``: ``key``
+    (relative to the table being read) and ``reason``; :func:`from_table` turns it into a
+    :class:`ConfigError` naming the file."""
+
+    def __init__(self, key: str, reason: str):
+        self.key = key
+        self.reason = reason
+        super().__init__(f"{key}: {reason}")
+
+
 class UsageError(ValueError):
     """A bad command-line value; the message is the one line shown to the user."""
 
@@ -146,7 +157,10 @@ def from_table(cls: type, table: dict[str, Any], file: Path, prefix: str = "") -
             if reason:
                 raise ConfigError(file, key, reason)
         values[name] = value
-    return cls(**values)
+    try:
+        return cls(**values)
+    except ParameterError as err:
+        raise ConfigError(file, dotted(err.key), err.reason) from None
 
 
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:

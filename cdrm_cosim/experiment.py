@@ -150,13 +150,8 @@ def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
     params_table = dict(spec.params)
     if "seed" in {f for f in block_type.Parameters.__dataclass_fields__} and "seed" not in params_table:
         params_table["seed"] = seed
-    try:
-        params = from_table(block_type.Parameters, params_table, path, f"{key}.params")
-        return block_type(name, period_ns, params)
-    except (ValueError, TypeError) as err:
-        if isinstance(err, ConfigError):
-            raise
-        raise ConfigError(path, f"{key}.params", str(err)) from None
+    params = from_table(block_type.Parameters, params_table, path, f"{key}.params")
+    return block_type(name, period_ns, params)
 
 
 def _ns(seconds: float, path: Path, key: str) -> int:

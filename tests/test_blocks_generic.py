@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 import cdrm_cosim.blocks.generic  # noqa: F401  (registers the block types)
-from cdrm_cosim.blocks.generic import ParameterError, parameters_from_table
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES
 from cdrm_cosim.config import ConfigError, from_table
 
@@ -21,7 +20,7 @@ FILE = Path("experiment.toml")
 def make(type_name, table, period_s=1e-3, name="b"):
     """Construct a block as the orchestrator does, run setup and initialize(0)."""
     cls = BLOCK_TYPES[type_name]
-    params = parameters_from_table(cls.Parameters, table, FILE, f"blocks.{name}")
+    params = from_table(cls.Parameters, table, FILE, f"blocks.{name}")
     block = cls(name, round(period_s * 1e9), params)
     block.setup()
     block.initialize(0.0)
@@ -433,9 +432,9 @@ def test_parameter_errors_are_one_line(type_name, table, key, reason):
     assert reason in message
 
 
-def test_cross_field_errors_from_plain_from_table_are_parameter_errors():
+def test_cross_field_errors_name_the_key_through_from_table():
     cls = BLOCK_TYPES["saturation"].Parameters
-    with pytest.raises(ParameterError) as info:
+    with pytest.raises(ConfigError) as info:
         from_table(cls, {"lower": [2.0], "upper": [1.0]}, FILE, "blocks.s")
-    assert isinstance(info.value, ValueError) and info.value.key == "lower"
+    assert info.value.key == "blocks.s.lower"
     assert from_table(cls, {"lower": [-1.0], "upper": [1.0]}, FILE, "blocks.s").upper == (1.0,)

@@ -5,38 +5,17 @@ entries. ``n`` is the block's ``size`` parameter when given, otherwise the lengt
 longest element-wise list (1 if all have one entry). A list of another length is an error.
 
 Cross-field checks run in the ``Parameters`` dataclasses' ``__post_init__`` and raise
-:class:`ParameterError` (a ``ValueError`` carrying the offending key). ``from_table`` lets it
-propagate; :func:`parameters_from_table` turns it into the usual one-line
+:class:`~cdrm_cosim.config.ParameterError`; ``from_table`` turns it into the usual one-line
 :class:`~cdrm_cosim.config.ConfigError` ``FILE: PREFIX.KEY: reason``.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
 
-from cdrm_cosim.config import ConfigError, from_table
-
-
-class ParameterError(ValueError):
-    """A cross-field parameter error: ``key`` (relative to the block's table) and ``reason``."""
-
-    def __init__(self, key: str, reason: str):
-        self.key = key
-        self.reason = reason
-        super().__init__(f"{key}: {reason}")
-
-
-def parameters_from_table(cls: type, table: dict[str, Any], file: str | Path, prefix: str = "") -> Any:
-    """:func:`~cdrm_cosim.config.from_table` that also reports ``__post_init__`` errors as a
-    one-line :class:`ConfigError` (``FILE: PREFIX.KEY: reason``)."""
-    try:
-        return from_table(cls, table, Path(file), prefix)
-    except ParameterError as err:
-        key = f"{prefix}.{err.key}" if prefix else err.key
-        raise ConfigError(file, key, err.reason) from None
+from cdrm_cosim.config import ParameterError
 
 
 def element_count(params: Any, names: Iterable[str], size: int | None = None) -> int:
