@@ -9,21 +9,13 @@ import subprocess
 import sys
 import textwrap
 import zipfile
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (
-    FMU2Slave,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-)
-from fmpy import calloc, free
+from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 from scipy.integrate import solve_ivp
 
@@ -38,6 +30,7 @@ from plant_models.fmugen import (
     fmu_content_hash,
 )
 from plant_models.fmugen.examples import first_order_lag, mass_spring_damper, threshold_error_plant
+from cdrm_cosim.blocks.fmu_block import LogCapture
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -87,28 +80,6 @@ def fmu_dir(tmp_path_factory) -> Path:
                  blowup_plant()):
         build_fmu(defn, d)
     return d
-
-
-class LogCapture:
-    """fmi2 callbacks whose logger (formatted by fmpy's native proxy) collects messages."""
-
-    def __init__(self):
-        from fmpy.logging import addLoggerProxy
-
-        self.messages: list[tuple[int, str]] = []
-
-        def _log(component, instance, status, category, message):
-            self.messages.append((status, message.decode()))
-
-        self._fn = fmi2CallbackLoggerTYPE(_log)
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._fn
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.callbacks))
-
-    def text(self) -> str:
-        return "\n".join(m for _, m in self.messages)
 
 
 def open_slave(path: Path, start_values: dict[str, float] | None = None, log: LogCapture | None = None):
@@ -284,7 +255,7 @@ def test_derivative_error_is_reported(fmu_dir):
     assert "exceeded threshold 0.5" in log.text()
     with pytest.raises(FMICallException):  # stays in the error state
         s.doStep(t, H)
-    assert "error state" in log.messages[-1][1]
+    assert "error state" in log.messages[-1]
     s.setFMUstate(state)  # recoverable by rollback
     s.setReal([vr["threshold"]], [10.0])
     s.doStep(0.0, H)

@@ -61,7 +61,12 @@ class LogCapture:
         addLoggerProxy(byref(self.callbacks))
 
     def last(self, n: int = 3) -> str:
+        """The last ``n`` messages on one line."""
         return "; ".join(self.messages[-n:])
+
+    def text(self) -> str:
+        """Every message, one per line."""
+        return "\n".join(self.messages)
 
 
 def _group_ports(variables) -> "OrderedDict[str, list]":
