@@ -1,0 +1,313 @@
+"""CDRM plant FMUs (plant_models.cdrm_plant): validity, a second importer, energy, and the
+plant's independent physics held against the controller-side model."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from cdrm_cosim.models import cdrm
+from cdrm_cosim.models.cdrm_pinocchio import build_model
+from plant_models.cdrm_plant import ensure_fmu, export_fmus
+
+KINDS = ["joint_torque", "ideal_cable", "motor_cable", "split_drive", "split_arm"]
+
+
+@pytest.fixture(scope="session")
+def robot8():
+    return cdrm.load_robot("cdrm8")
+
+
+@pytest.fixture(scope="session")
+def plant_fmus(tmp_path_factory, robot8) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("cdrm_fmus")
+    paths = export_fmus(robot8, "all", out)
+    return {p.stem.removeprefix("cdrm8_"): p for p in paths}
+
+
+def kt(robot) -> float:
+    return robot.params.drive.drum_radius / robot.params.drive.gear_ratio
+
+
+def held_inputs(robot, kind: str) -> dict[str, float]:
+    """Inputs (and start values) that keep each FMU moving but bounded."""
+    n, c = robot.n_dof, robot.n_cables
+    ramp = np.linspace(0.9, 1.1, c)
+    # cable levels under constant tension are unstable (tiny differences grow exponentially),
+    # so they hold the bent reference pose with allocated tensions (hole friction damps)
+    q = np.array(robot.params.reference_motion.q_end)
+    hold = robot.allocate(q, robot.inverse_dynamics(q, np.zeros(n), np.zeros(n))).tension
+    pose = vec("q0", q)
+    if kind == "joint_torque":
+        return {f"tau[{i + 1}]": 0.01 * (i % 3 - 1) for i in range(n)}
+    if kind == "ideal_cable":
+        return {**pose, **vec("tension", hold)}
+    if kind == "motor_cable":
+        # tensioned cables compress the chain like a column (buckling: constant-torque motors hold
+        # an unstable equilibrium, rounding differences grow), so here the motors unwind slowly
+        return vec("motor_torque", [-0.001] * c)
+    if kind == "split_drive":
+        return {**{f"motor_torque[{i + 1}]": kt(robot) * robot.t_min * ramp[i] for i in range(c)},
+                **{f"cable_tension[{i + 1}]": robot.t_min for i in range(c)}}
+    return {"gravity[3]": 0.0, **vec("cable_payout", [-1e-5 * (i % 3) for i in range(c)])}
+
+
+def vec(name: str, values) -> dict[str, float]:
+    return {f"{name}[{i + 1}]": float(v) for i, v in enumerate(values)}
+
+
+class Slave:
+    """An initialised fmpy FMU2Slave with name-based access to array variables."""
+
+    def __init__(self, path: Path, start: dict[str, float] | None = None):
+        md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        unzip = path.parent / (path.stem + "_unzipped")
+        if not unzip.exists():
+            with zipfile.ZipFile(path) as zf:
+                zf.extractall(unzip)
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
+                           instanceName="test")
+        self.s.instantiate()
+        self.s.setupExperiment(startTime=0.0)
+        self.s.enterInitializationMode()
+        for k, v in (start or {}).items():
+            self.s.setReal([self.vr[k]], [float(v)])
+        self.s.exitInitializationMode()
+        self.t = 0.0
+
+    def get(self, name: str, n: int) -> np.ndarray:
+        return np.array(self.s.getReal([self.vr[f"{name}[{i + 1}]"] for i in range(n)]))
+
+    def set(self, values: dict[str, float]) -> None:
+        for k, v in values.items():
+            self.s.setReal([self.vr[k]], [float(v)])
+
+    def step(self, n: int = 1, h: float = 1e-3) -> None:
+        for _ in range(n):
+            self.s.doStep(self.t, h)
+            self.t += h
+
+    def close(self) -> None:
+        try:
+            self.s.terminate()
+        except FMICallException:
+            pass
+        self.s.freeInstance()
+
+
+# --------------------------------------------------------------------------- validity, importers
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_validates_and_simulates(plant_fmus, robot8, kind):
+    path = plant_fmus[kind]
+    assert validate_fmu(str(path)) == []
+    res = simulate_fmu(str(path), stop_time=0.2, step_size=1e-3, output_interval=1e-3,
+                       start_values=held_inputs(robot8, kind))
+    assert len(res) == 201
+    for name in res.dtype.names:
+        assert np.all(np.isfinite(res[name])), name
+
+
+_LIBCOSIM = """
+import json, sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimSlave import CosimLocalSlave
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimManipulator import CosimManipulator
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.ERROR)
+fmu, inputs, outputs = sys.argv[1], json.loads(sys.argv[2]), json.loads(sys.argv[3])
+ex = CosimExecution.from_step_size(step_size=1_000_000)
+idx = ex.add_local_slave(CosimLocalSlave(fmu_path=fmu, instance_name="plant"))
+obs = CosimObserver.create_last_value()
+ex.add_observer(obs)
+ex.add_manipulator(CosimManipulator.create_override())
+for vr, value in inputs:
+    assert ex.real_initial_value(idx, vr, value)
+assert ex.step(1000)
+print(json.dumps({"t": ex.status().current_time, "y": obs.last_real_values(idx, outputs)}))
+"""
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_libcosimpy_matches_fmpy(plant_fmus, robot8, kind, tmp_path):
+    path = plant_fmus[kind]
+    inputs = held_inputs(robot8, kind)
+    s = Slave(path, inputs)
+    s.step(1000)
+    out_vr = [s.vr[n] for n in s.outputs]
+    ref = np.array(s.s.getReal(out_vr))
+    s.close()
+    assert np.all(np.isfinite(ref))
+    script = tmp_path / "libcosim_run.py"
+    script.write_text(_LIBCOSIM)
+    in_list = [[s.vr[k], v] for k, v in inputs.items()]
+    proc = subprocess.run([sys.executable, str(script), str(path), json.dumps(in_list), json.dumps(out_vr)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert res["t"] == 1_000_000_000
+    np.testing.assert_allclose(res["y"], ref, rtol=0, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- physics
+
+
+def test_joint_torque_conserves_energy(plant_fmus, robot8):
+    """No friction or damping, zero torque, gravity on: kinetic + potential energy (computed
+    by Pinocchio from the FMU's q, qd) is constant while the arm swings down."""
+    model = build_model(robot8)
+    data = model.createData()
+    q0 = np.array([0.3, 0.2, -0.25, 0.3, 0.2, -0.3, -0.2, 0.25])
+    qd0 = np.linspace(-0.5, 0.5, 8)
+    s = Slave(plant_fmus["joint_torque"], {"joint_viscous": 0.0, **vec("q0", q0), **vec("qd0", qd0)})
+    energies, kinetic = [], []
+    for _ in range(200):  # 2 s in 10 ms chunks
+        q, qd = s.get("q", 8), s.get("qd", 8)
+        ke = pin.computeKineticEnergy(model, data, q, qd)
+        pe = pin.computePotentialEnergy(model, data, q)
+        energies.append(ke + pe)
+        kinetic.append(ke)
+        s.step(10)
+    s.close()
+    energies = np.array(energies)
+    scale = max(abs(energies[0]), max(kinetic))
+    assert max(kinetic) > 0.05, "the arm should swing"
+    drift = np.abs(energies - energies[0]).max() / scale
+    assert drift <= 1e-6, drift
+
+
+def test_joint_torque_forward_dynamics_vs_inverse_dynamics(plant_fmus, robot8, rng):
+    """Second route: the plant's CRBA/RNEA q̈ put into the controller's Newton-Euler gives τ back."""
+    s = Slave(plant_fmus["joint_torque"], {"payload_mass": 0.3})
+    for _ in range(5):
+        q, qd, tau = rng.uniform(-0.8, 0.8, 8), rng.uniform(-2, 2, 8), rng.uniform(-0.3, 0.3, 8)
+        s.close()
+        s = Slave(plant_fmus["joint_torque"], {"payload_mass": 0.3, **vec("q0", q), **vec("qd0", qd), **vec("tau", tau)})
+        qdd = s.get("qdd", 8)
+        np.testing.assert_allclose(robot8.inverse_dynamics(q, qd, qdd, payload=0.3), tau, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(s.get("cable_length", 12), robot8.cable_lengths(q), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.get("tip_position", 3), robot8.forward_kinematics(q)[:3, 3], rtol=0, atol=1e-12)
+    s.close()
+
+
+def test_ideal_cable_forces_match_wrench_route(plant_fmus, robot8, rng):
+    """Virtual work on segment lengths with capstan factors (plant) vs the controller's
+    hole-by-hole wrench route with friction: same joint accelerations."""
+    for _ in range(4):
+        q, qd, t = rng.uniform(-0.6, 0.6, 8), rng.uniform(-0.5, 0.5, 8), rng.uniform(0, 80, 12)
+        qd[rng.integers(8)] = 0.0
+        s = Slave(plant_fmus["ideal_cable"], {**vec("q0", q), **vec("qd0", qd), **vec("tension", t)})
+        qdd = s.get("qdd", 8)
+        s.close()
+        tau_cable = robot8.cable_torques(q, t, robot8.cable_jacobian(q) @ qd)
+        np.testing.assert_allclose(robot8.inverse_dynamics(q, qd, qdd), tau_cable, rtol=0, atol=1e-10)
+
+
+def test_ideal_cable_holds_bent_pose(plant_fmus, robot8):
+    q = np.array(robot8.params.reference_motion.q_end)
+    tension = robot8.allocate(q, robot8.inverse_dynamics(q, np.zeros(8), np.zeros(8))).tension
+    s = Slave(plant_fmus["ideal_cable"], {**vec("q0", q), **vec("tension", tension)})
+    worst = 0.0
+    for _ in range(100):
+        s.step(10)
+        worst = max(worst, np.abs(s.get("q", 8) - q).max())
+    s.close()
+    assert worst < 1e-4, worst
+    # without the tensions it falls: the test can fail
+    s = Slave(plant_fmus["ideal_cable"], {**vec("q0", q), **vec("tension", 0.9 * tension)})
+    s.step(200)
+    assert np.abs(s.get("q", 8) - q).max() > 1e-3
+    s.close()
+
+
+def test_motor_cable_pretension_at_rest(plant_fmus, robot8):
+    hold = {f"motor_torque[{i + 1}]": kt(robot8) * robot8.t_min for i in range(12)}
+    s = Slave(plant_fmus["motor_cable"], hold)  # gravity on: at t = 0 exactly t_min
+    np.testing.assert_allclose(s.get("cable_tension", 12), robot8.t_min, rtol=1e-12)
+    s.close()
+    s = Slave(plant_fmus["motor_cable"], {**hold, **vec("gravity", [0.0, 0.0, 0.0])})
+    for _ in range(50):
+        s.step(10)
+        t = s.get("cable_tension", 12)
+        assert np.all(t > 0)
+        assert np.all(np.abs(t - robot8.t_min) <= 0.01 * robot8.t_min), t
+    assert np.abs(s.get("q", 8)).max() < 1e-9
+    s.close()
+
+
+def test_motor_cable_slack_cable_is_zero_not_error(plant_fmus, robot8):
+    """Motors unwinding: cables go slack (t = 0, never negative) and stepping continues."""
+    s = Slave(plant_fmus["motor_cable"], {f"motor_torque[{i + 1}]": -0.01 for i in range(12)})
+    s.step(300)
+    t = s.get("cable_tension", 12)
+    assert np.all(t >= 0.0) and np.any(t == 0.0)
+    assert np.all(s.get("motor_velocity", 12) < 0)
+    s.close()
+
+
+def test_split_drive_steps_with_held_inputs(plant_fmus, robot8):
+    p = robot8.params.drive
+    tau_m, tension = 0.03, robot8.t_min
+    s = Slave(plant_fmus["split_drive"], {**{f"motor_torque[{i + 1}]": tau_m for i in range(12)},
+                                          **{f"cable_tension[{i + 1}]": tension for i in range(12)}})
+    s.step(200)
+    # J w' + B w = tau_m - kt t  ->  w(t) = (tau_m - kt t)/B (1 - exp(-B t / J))
+    w = (tau_m - kt(robot8) * tension) / p.motor_damping * (1 - np.exp(-p.motor_damping * 0.2 / p.motor_inertia))
+    np.testing.assert_allclose(s.get("motor_velocity", 12), w, rtol=1e-6)
+    np.testing.assert_allclose(s.get("cable_payout_velocity", 12), -kt(robot8) * w, rtol=1e-6)
+    s.close()
+
+
+def test_split_arm_steps_with_held_inputs(plant_fmus, robot8):
+    s = Slave(plant_fmus["split_arm"], vec("gravity", [0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(s.get("cable_tension", 12), robot8.t_min, rtol=1e-12)
+    s.step(100)
+    np.testing.assert_allclose(s.get("cable_tension", 12), robot8.t_min, rtol=1e-9)
+    s.set(vec("cable_payout", [-1e-4] * 12))  # every drum winds 0.1 mm in: tension rises by ~K * 1e-4
+    t = s.get("cable_tension", 12)
+    assert np.all(t > robot8.t_min + 4.0)
+    s.step(100)
+    assert np.all(np.isfinite(s.get("q", 8)))
+    s.close()
+
+
+def test_non_positive_definite_mass_matrix_is_an_error(plant_fmus, capfd):
+    """Outputs (q̈) are computed at initialisation, so the bad inertia fails there, logged."""
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+        Slave(plant_fmus["joint_torque"], {"link_inertia[2]": -1.0, "link_inertia[3]": -1.0})
+    assert "mass matrix not positive definite" in capfd.readouterr().out
+
+
+# --------------------------------------------------------------------------- export, cache, CLI
+
+
+def test_export_reuses_and_ensure_fmu(plant_fmus, robot8):
+    out = plant_fmus["joint_torque"].parent
+    before = {p: p.stat().st_mtime_ns for p in plant_fmus.values()}
+    again = export_fmus(robot8, "all", out)
+    assert {p: p.stat().st_mtime_ns for p in again} == before
+    assert ensure_fmu(robot8, "split", out) == [plant_fmus["split_drive"], plant_fmus["split_arm"]]
+
+
+def test_cli_bad_fidelity_is_one_line_exit_2(tmp_path):
+    proc = subprocess.run(["cdrm-cosim", "export-fmus", "--fidelity", "rigid", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert "unknown fidelity 'rigid'" in proc.stderr
+    assert not list(tmp_path.iterdir())
