@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from plant_models.fmugen.definition import element_names
+
 
 @dataclass(frozen=True)
 class Port:
@@ -38,9 +40,7 @@ class Port:
 
     def element_names(self) -> list[str]:
         """Column / FMU-variable names of the elements: ``name`` or ``name[1]..name[n]``."""
-        if self.size == 1:
-            return [self.name]
-        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+        return element_names(self.name, self.size)
 
 
 class Block(ABC):

@@ -63,6 +63,13 @@ def _starts(start: float | Sequence[float], size: int, what: str) -> tuple[float
     return vals
 
 
+def element_names(name: str, size: int) -> list[str]:
+    """FMU scalar names of a variable of ``size`` elements: ``[name]`` or ``name[1]..name[size]``."""
+    if size == 1:
+        return [name]
+    return [f"{name}[{i}]" for i in range(1, size + 1)]
+
+
 @dataclass(frozen=True)
 class Variable:
     """One FMU variable (scalar, or an array expanded to ``name[1]..name[size]``).
@@ -116,9 +123,7 @@ class Variable:
     @property
     def scalar_names(self) -> list[str]:
         """FMU scalar names: ``[name]`` or ``[name[1], ..., name[size]]``."""
-        if self.size == 1:
-            return [self.name]
-        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+        return element_names(self.name, self.size)
 
 
 @dataclass(frozen=True)
@@ -152,9 +157,7 @@ class State:
 
     @property
     def scalar_names(self) -> list[str]:
-        if self.size == 1:
-            return [self.name]
-        return [f"{self.name}[{i}]" for i in range(1, self.size + 1)]
+        return element_names(self.name, self.size)
 
 
 @dataclass(frozen=True)
