@@ -1,6 +1,7 @@
 """Experiment files (TOML, data only): parse, validate, and build the simulation.
 
     [experiment]   name, description, duration (s), seed, coupling ("jacobi"|"gauss-seidel")
+    [plant]        robot, fidelity, period (s), start = {…}: the robot's plant FMU(s), signals plant.PORT
     [blocks.NAME]  type = "<built-in block type>", period (s), [blocks.NAME.params] …
                    or fmu = "path.fmu" (relative to the experiment file), period, [blocks.NAME.start] …
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
@@ -23,11 +24,11 @@ from typing import Any
 
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError
-from cdrm_cosim.blocks.python_block import BLOCK_TYPES
+from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, seconds_to_ns
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
-from plant_models.catalog import ensure_plant_fmu, plant_names
+from plant_models.catalog import FMU_DIR, ensure_plant_fmu, plant_names
 from plant_models.fmugen import CompilerNotFoundError
 
 _SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
@@ -57,6 +58,19 @@ class BlockSpec:
 
 
 @dataclass(frozen=True)
+class PlantSection:
+    """The robot's plant FMU(s): ``robot`` (true parameters, a robot name or file relative to
+    the experiment), ``fidelity`` (joint-torque | ideal-cable | motor-cable | split), period,
+    FMU start values (parameters such as ``payload_mass``). Signals are ``plant.PORT`` at
+    every fidelity; ``split`` is two FMUs (``plant_drive``, ``plant_arm``) coupled inside."""
+
+    robot: str
+    fidelity: str
+    period: float = checked(positive)
+    start: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class EventSpec:
     time: float = checked(non_negative)
     target: str
@@ -72,7 +86,8 @@ class OutputsSection:
 @dataclass(frozen=True)
 class ExperimentFile:
     experiment: ExperimentSection
-    blocks: dict[str, BlockSpec]
+    blocks: dict[str, BlockSpec] = field(default_factory=dict)
+    plant: PlantSection | None = None
     connections: tuple[str, ...] = ()
     events: tuple[EventSpec, ...] = ()
     outputs: OutputsSection = field(default_factory=OutputsSection)
@@ -140,11 +155,10 @@ def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
             return FmuBlock(name, period_ns, fmu_path, spec.start)
         except FmuLoadError as err:
             raise ConfigError(path, f"{key}.fmu", str(err)) from None
-    import cdrm_cosim.blocks.generic  # noqa: F401  (registers the built-in block types)
-
-    block_type = BLOCK_TYPES.get(spec.type)
+    block_types = registered_block_types()
+    block_type = block_types.get(spec.type)
     if block_type is None:
-        raise ConfigError(path, f"{key}.type", f"unknown block type {spec.type!r} (known: {', '.join(sorted(BLOCK_TYPES))})")
+        raise ConfigError(path, f"{key}.type", f"unknown block type {spec.type!r} (known: {', '.join(sorted(block_types))})")
     if spec.start:
         raise ConfigError(path, f"{key}.start", "only FMU blocks take start values; use 'params'")
     params_table = dict(spec.params)
@@ -152,6 +166,55 @@ def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
         params_table["seed"] = seed
     params = from_table(block_type.Parameters, params_table, path, f"{key}.params")
     return block_type(name, period_ns, params)
+
+
+#: internal couplings of the split plant: (drive output, arm input) and (arm output, drive input)
+SPLIT_COUPLING = (
+    ("plant_drive", "cable_payout", "plant_arm", "cable_payout"),
+    ("plant_drive", "cable_payout_velocity", "plant_arm", "cable_payout_velocity"),
+    ("plant_arm", "cable_tension", "plant_drive", "cable_tension"),
+)
+
+
+def _build_plant(spec: PlantSection, path: Path) -> tuple[dict[str, Block], list[Connection]]:
+    """The plant FMU block(s) of a robot at a fidelity, built into fmus/ on first use."""
+    from plant_models.cdrm_plant.definitions import LEVELS
+    from plant_models.cdrm_plant.export import ensure_fmu
+
+    if spec.fidelity not in LEVELS:
+        raise ConfigError(path, "plant.fidelity", f"unknown fidelity {spec.fidelity!r} (known: {', '.join(LEVELS)})")
+    robot = spec.robot
+    if robot.endswith(".toml") and not Path(robot).is_absolute():
+        robot = str((path.parent / robot).resolve())
+    try:
+        fmu_paths = ensure_fmu(robot, spec.fidelity, FMU_DIR)
+    except CompilerNotFoundError as err:
+        raise ConfigError(path, "plant.fidelity", str(err)) from None
+    except ConfigError as err:
+        raise ConfigError(path, "plant.robot", str(err)) from None
+    period_ns = _ns(spec.period, path, "plant.period")
+    names = ["plant"] if len(fmu_paths) == 1 else ["plant_drive", "plant_arm"]
+    blocks: dict[str, Block] = {}
+    for name, fmu_path in zip(names, fmu_paths):
+        blocks[name] = FmuBlock(name, period_ns, fmu_path)
+    for key, value in spec.start.items():
+        owners = [b for b in blocks.values() if key in b.variables]
+        if not owners:
+            raise ConfigError(path, f"plant.start.{key}", f"no FMU variable {key!r} at fidelity {spec.fidelity!r}")
+        for block in owners:
+            block.start_values[key] = value
+    internal = [Connection(*c) for c in SPLIT_COUPLING] if len(blocks) == 2 else []
+    return blocks, internal
+
+
+def _resolve(blocks: dict[str, Block], block: str, port: str, kind: str) -> tuple[str, str]:
+    """``plant.PORT`` names the split plant's drive or arm FMU, whichever has the port."""
+    if block == "plant" and "plant" not in blocks and "plant_arm" in blocks:
+        for name in ("plant_arm", "plant_drive"):
+            ports = blocks[name].outputs if kind == "output" else blocks[name].inputs
+            if port in ports and not (kind == "input" and any(c[2:] == (name, port) for c in SPLIT_COUPLING)):
+                return name, port
+    return block, port
 
 
 def _ns(seconds: float, path: Path, key: str) -> int:
@@ -167,20 +230,24 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
     raw = read_toml(path)
     table = apply_overrides(raw, list(overrides), path)
     spec: ExperimentFile = from_table(ExperimentFile, table, path)
-    if not spec.blocks:
+    if not spec.blocks and spec.plant is None:
         raise ConfigError(path, "blocks", "an experiment needs at least one block")
     blocks: dict[str, Block] = {}
+    connections: list[Connection] = []
+    if spec.plant is not None:
+        blocks, connections = _build_plant(spec.plant, path)
     for name, block_spec in spec.blocks.items():
+        if name in blocks or (name == "plant" and spec.plant is not None):
+            raise ConfigError(path, f"blocks.{name}", "the name is taken by the [plant] section")
         blocks[name] = _build_block(name, block_spec, path, spec.experiment.seed)
-    connections = []
     connected_inputs: dict[tuple[str, str], str] = {}
     for i, text in enumerate(spec.connections):
         key = f"connections[{i}]"
         source_text, arrow, target_text = text.partition("->")
         if not arrow:
             raise ConfigError(path, key, f"expected 'source.port -> target.port', got {text!r}")
-        source, source_port = _parse_signal(source_text, path, key)
-        target, target_port = _parse_signal(target_text, path, key)
+        source, source_port = _resolve(blocks, *_parse_signal(source_text, path, key), "output")
+        target, target_port = _resolve(blocks, *_parse_signal(target_text, path, key), "input")
         for block, port, kind in ((source, source_port, "output"), (target, target_port, "input")):
             if block not in blocks:
                 raise ConfigError(path, key, f"no block named {block!r}")
@@ -199,6 +266,9 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
     for i, event in enumerate(spec.events):
         key = f"events[{i}]"
         block, name = _parse_signal(event.target, path, f"{key}.target")
+        if block == "plant" and "plant_arm" in blocks:
+            owners = [b for b in ("plant_drive", "plant_arm") if name in blocks[b].variables]
+            block = owners[-1] if owners else "plant_arm"
         if block not in blocks:
             raise ConfigError(path, f"{key}.target", f"no block named {block!r}")
         if event.value is None:
@@ -213,7 +283,7 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
         signals = []
         for i, text in enumerate(spec.outputs.signals):
             key = f"outputs.signals[{i}]"
-            block, port = _parse_signal(text, path, key)
+            block, port = _resolve(blocks, *_parse_signal(text, path, key), "output")
             if block not in blocks or port not in blocks[block].outputs:
                 raise ConfigError(path, key, f"no output {text!r}")
             signals.append((block, port))

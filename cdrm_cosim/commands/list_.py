@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.models.cdrm_parameters import shipped_robot_names
 from plant_models.catalog import plant_names
 
@@ -19,13 +20,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import cdrm_cosim.blocks.generic  # noqa: F401  (registers the built-in block types)
-    from cdrm_cosim.blocks.python_block import BLOCK_TYPES
-
+    block_types = registered_block_types()
     sections = {
         "robots": shipped_robot_names(),
         "plants": plant_names(),
-        "blocks": [f"{name}: {(cls.__doc__ or '').strip().splitlines()[0]}" for name, cls in sorted(BLOCK_TYPES.items())],
+        "blocks": [f"{name}: {(cls.__doc__ or '').strip().splitlines()[0]}" for name, cls in sorted(block_types.items())],
         "experiments": sorted(str(p.relative_to(EXPERIMENTS_DIR.parent)) for p in EXPERIMENTS_DIR.glob("*.toml")),
     }
     for title, items in sections.items():

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
 from cdrm_cosim.figures import plot_run
 from cdrm_cosim.runner import run_experiment
 
@@ -16,15 +16,13 @@ HELP = "run an experiment file"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("experiment", type=Path, help="experiment file (TOML)")
+    add_experiment_arguments(parser)
     parser.add_argument("--out", type=Path, help="run directory (default runs/<experiment name>)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_experiment(args.experiment, args.overrides)
+    experiment = load_from_arguments(args)
     out_dir = args.out or Path("runs") / experiment.spec.experiment.name
     outcome = run_experiment(experiment, out_dir)
     if not args.no_figures and outcome.rows:

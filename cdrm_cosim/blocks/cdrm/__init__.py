@@ -1,0 +1,4 @@
+"""CDRM control blocks (seed 000, MODELS.md §1 Control); importing this package registers them.
+
+Each module below adds its block types to the registry on import.
+"""
