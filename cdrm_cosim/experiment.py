@@ -102,7 +102,9 @@ class Experiment:
     table: dict
     content_hash: str
     simulation: Simulation
-    signals: list[tuple[str, str]]
+    #: recorded outputs: (block, port, column prefix); the prefix is the name the file used,
+    #: so ``plant.q`` keeps its name when the split plant's arm FMU provides it
+    signals: list[tuple[str, str, str]]
     duration_ns: int
 
 
@@ -278,15 +280,16 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
             raise ConfigError(path, f"{key}.value", f"must be a number or a list of numbers, got {event.value!r}")
         events.append(Event(_ns(event.time, path, f"{key}.time"), block, name, value))
     if spec.outputs.signals is None:
-        signals = [(name, port) for name, block in blocks.items() for port in block.outputs]
+        signals = [(name, port, name) for name, block in blocks.items() for port in block.outputs]
     else:
         signals = []
         for i, text in enumerate(spec.outputs.signals):
             key = f"outputs.signals[{i}]"
-            block, port = _resolve(blocks, *_parse_signal(text, path, key), "output")
+            label, port = _parse_signal(text, path, key)
+            block, port = _resolve(blocks, label, port, "output")
             if block not in blocks or port not in blocks[block].outputs:
                 raise ConfigError(path, key, f"no output {text!r}")
-            signals.append((block, port))
+            signals.append((block, port, label))
     try:
         simulation = Simulation(list(blocks.values()), connections, events, spec.experiment.coupling)
     except ScheduleError as err:

@@ -29,7 +29,7 @@ class ResultsRecorder:
     def __init__(self, stream: CsvStream, experiment: Experiment):
         simulation = experiment.simulation
         self._stream = stream
-        self._arrays = [simulation.signal(block, port) for block, port in experiment.signals]
+        self._arrays = [simulation.signal(block, port) for block, port, _label in experiment.signals]
         self._every_ns = simulation.tick_ns * experiment.spec.outputs.decimation
         self.rows = 0
         self.last_time_ns: int | None = None
@@ -47,10 +47,10 @@ class ResultsRecorder:
 def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str]]:
     """CSV header and the unit of each column."""
     header, units = ["time"], {"time": "s"}
-    for block_name, port_name in experiment.signals:
+    for block_name, port_name, label in experiment.signals:
         port = experiment.simulation.blocks[block_name].output_port(port_name)
         for element in port.element_names():
-            column = f"{block_name}.{element}"
+            column = f"{label}.{element}"
             header.append(column)
             units[column] = port.unit
     return header, units
