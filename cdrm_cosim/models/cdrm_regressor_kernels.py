@@ -10,12 +10,15 @@ Dynamic parameters per body (Pinocchio's order, inertia about the body-frame ori
 coefficient per joint. A body's spatial momentum is linear in θ_b:
     G_b V = (Ī_o ω + h × v, m v + ω × h),  h = m c,   written G_b V = A(V) θ_b (6 × 10).
 
-Slotine-Li regressor (Echeandia & Wensing 2021 body-level Coriolis factor, the one whose
-joint-space C is the Christoffel factor, so Ṁ - 2C is skew): with V_b = J_b q̇,
-V_r,b = J_b q̇_r and A_r,b = J_b q̈_r + J̇_b q̇_r (recursively
+Slotine-Li regressor: with V_b = J_b q̇, V_r,b = J_b q̇_r and A_r,b = J_b q̈_r + J̇_b q̇_r
+(J̇_b the time derivative of the body-frame Jacobian; recursively
 A_r,b = X A_r,p + S q̈_r,b + V_r,b × S q̇_b, base A_r,0 = (0, -g) for gravity),
-    F_b = G_b A_r,b + ½[V_b ×* (G_b V_r,b) + V_r,b ×* (G_b V_b) - G_b (V_b × V_r,b)],
+    F_b = G_b A_r,b + ½[V_b ×* (G_b V_r,b) + V_r,b ×* (G_b V_b) + G_b (V_b × V_r,b)],
     τ_j = S_jᵀ Σ_{b ≥ j} X*_{j←b} F_b + F_v,j q̇_r,j.
+This is the body-level Coriolis factor B(V) = ½[(V×*)G + (G V)×̄* - G(V×)] of Echeandia &
+Wensing (2021), stated there for world-frame J̇_s, moved to body coordinates
+(X J̇_s q̇_r = J̇_b q̇_r + V_b × V_r,b flips the sign of the last term); its joint-space C is
+the Christoffel factor, so Ṁ - 2C is skew-symmetric and C(q, q̇)q̇_r is symmetric in (q̇, q̇_r).
 F_b is linear in θ_b, so its 6 × 10 regressor is propagated to every ancestor joint: an
 O(n²) fill of the lower block-triangular regressor. With q̇_r = q̇ it is the standard
 regressor Y₀(q, q̇, q̈) of M q̈ + C q̇ + G + F_v q̇ (the bracket becomes V ×* G V).
@@ -152,9 +155,9 @@ def slotine_li_regressor_into(out, work, q, qd, qd_r, qdd_r, gravity, link_pitch
         v = (work[b, 3], work[b, 4], work[b, 5])
         wr = (work[b, 6], work[b, 7], work[b, 8])
         vr = (work[b, 9], work[b, 10], work[b, 11])
-        # A_r - ½ V × V_r (motion cross product), the argument of the G-linear part
-        xw = _sub((work[b, 12], work[b, 13], work[b, 14]), _scale(0.5, _cross(w, wr)))
-        xv = _sub((work[b, 15], work[b, 16], work[b, 17]), _scale(0.5, _add(_cross(w, vr), _cross(v, wr))))
+        # A_r + ½ V × V_r (motion cross product), the argument of the G-linear part
+        xw = _add((work[b, 12], work[b, 13], work[b, 14]), _scale(0.5, _cross(w, wr)))
+        xv = _add((work[b, 15], work[b, 16], work[b, 17]), _scale(0.5, _add(_cross(w, vr), _cross(v, wr))))
         for k in range(10):
             n0, f0 = _momentum_column(k, xw, xv)
             nr, fr = _momentum_column(k, wr, vr)  # G V_r
