@@ -14,8 +14,9 @@ a feed-through flag, and is driven by the same calls:
     (outputs read)      ``block.outputs[name]`` (arrays owned by the block, updated in place)
     terminate()         release resources
 
-Ports are numpy arrays allocated once, so connections are array copies with no per-tick
-allocation. A Python block is plain numpy code behind these calls ("FMU-like").
+Ports are numpy arrays allocated once (views into one input and one output buffer per
+block), so connections are array copies with no per-tick allocation; blocks write their
+outputs in place and never rebind the arrays. A Python block is plain numpy code behind these calls ("FMU-like").
 """
 
 from __future__ import annotations
@@ -43,6 +44,15 @@ class Port:
         return element_names(self.name, self.size)
 
 
+def _buffer_views(ports: tuple[Port, ...]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    buffer = np.zeros(sum(p.size for p in ports))
+    views, offset = {}, 0
+    for port in ports:
+        views[port.name] = buffer[offset : offset + port.size]
+        offset += port.size
+    return buffer, views
+
+
 class Block(ABC):
     """Base of every block. Subclasses set ``input_ports``/``output_ports`` before
     :meth:`allocate_ports` and implement :meth:`step`."""
@@ -57,14 +67,18 @@ class Block(ABC):
         self.period_ns = int(period_ns)
         self.input_ports: tuple[Port, ...] = ()
         self.output_ports: tuple[Port, ...] = ()
+        self.input_buffer = np.zeros(0)
+        self.output_buffer = np.zeros(0)
         self.inputs: dict[str, np.ndarray] = {}
         self.outputs: dict[str, np.ndarray] = {}
 
     def allocate_ports(self, inputs: tuple[Port, ...], outputs: tuple[Port, ...]) -> None:
-        """Declare the ports and allocate their value arrays (zeros)."""
+        """Declare the ports and allocate their values (zeros): one contiguous buffer for all
+        inputs and one for all outputs, each port a view into it, so a block can hand its
+        whole buffer to an FMU call or the orchestrator can publish it in one copy."""
         self.input_ports, self.output_ports = tuple(inputs), tuple(outputs)
-        self.inputs = {p.name: np.zeros(p.size) for p in self.input_ports}
-        self.outputs = {p.name: np.zeros(p.size) for p in self.output_ports}
+        self.input_buffer, self.inputs = _buffer_views(self.input_ports)
+        self.output_buffer, self.outputs = _buffer_views(self.output_ports)
 
     def input_port(self, name: str) -> Port | None:
         return next((p for p in self.input_ports if p.name == name), None)

@@ -84,14 +84,14 @@ def _group_ports(variables) -> "OrderedDict[str, list]":
     return ports
 
 
-class _Buffer:
-    """Preallocated value references and values for a list of Real variables."""
+class _References:
+    """Preallocated value references of Real variables and a pointer to their values."""
 
-    def __init__(self, references: list[int]):
+    def __init__(self, references: list[int], values: np.ndarray):
         self.size = len(references)
         self.references = (ctypes.c_uint * self.size)(*references)
-        self.values = np.zeros(self.size)
-        self.pointer = self.values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self.values = values
+        self.pointer = values.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
 
 class FmuBlock(Block):
@@ -117,12 +117,9 @@ class FmuBlock(Block):
             tuple(Port(n, len(vs), vs[0].unit or "", vs[0].description or "") for n, vs in inputs.items()),
             tuple(Port(n, len(vs), vs[0].unit or "", vs[0].description or "") for n, vs in outputs.items()),
         )
-        self._input_sizes = [(n, len(vs)) for n, vs in inputs.items()]
-        self._output_sizes = [(n, len(vs)) for n, vs in outputs.items()]
-        all_inputs = [v.valueReference for vs in inputs.values() for v in vs]
-        all_outputs = [v.valueReference for vs in outputs.values() for v in vs]
-        self._in = _Buffer(all_inputs)
-        self._out = _Buffer(all_outputs)
+        # the port buffers are the FMI value arrays: no copies around the FMI calls
+        self._in = _References([v.valueReference for vs in inputs.values() for v in vs], self.input_buffer)
+        self._out = _References([v.valueReference for vs in outputs.values() for v in vs], self.output_buffer)
         self.start_values = dict(start_values or {})
         for key in self.start_values:
             if key not in self.variables:
@@ -156,11 +153,6 @@ class FmuBlock(Block):
         self._read_outputs()
 
     def step(self, t: float, dt: float) -> None:
-        offset = 0
-        values = self._in.values
-        for name, size in self._input_sizes:
-            values[offset : offset + size] = self.inputs[name]
-            offset += size
         component = self._slave.component
         if self._in.size:
             self._check(self._set_real_raw(component, self._in.references, self._in.size, self._in.pointer), "fmi2SetReal", t)
@@ -171,11 +163,6 @@ class FmuBlock(Block):
         if self._out.size:
             status = self._get_real_raw(self._slave.component, self._out.references, self._out.size, self._out.pointer)
             self._check(status, "fmi2GetReal", t)
-        offset = 0
-        values = self._out.values
-        for name, size in self._output_sizes:
-            self.outputs[name][:] = values[offset : offset + size]
-            offset += size
 
     def _check(self, status: int, what: str, t: float | None) -> None:
         if status > 1:  # fmi2Discard, fmi2Error, fmi2Fatal

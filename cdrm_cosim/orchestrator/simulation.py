@@ -67,9 +67,16 @@ class Simulation:
         # published values: feed-through blocks publish their output arrays directly,
         # non-feed-through blocks into copies refreshed when they are due
         self.signals: dict[tuple[str, str], np.ndarray] = {}
+        self._published: dict[str, np.ndarray] = {}
         for block in blocks:
-            for name, array in block.outputs.items():
-                self.signals[(block.name, name)] = array if block.feedthrough else array.copy()
+            if block.feedthrough:
+                self.signals.update({(block.name, n): a for n, a in block.outputs.items()})
+                continue
+            published = self._published[block.name] = block.output_buffer.copy()
+            offset = 0
+            for port in block.output_ports:
+                self.signals[(block.name, port.name)] = published[offset : offset + port.size]
+                offset += port.size
         # per target block: (input array, published source array, fresh source array, source name)
         self._reads: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray, str]]] = {
             name: [] for name in self.blocks
@@ -85,8 +92,7 @@ class Simulation:
         return self.signals[(block, port)]
 
     def _publish(self, block: Block) -> None:
-        for name, array in block.outputs.items():
-            self.signals[(block.name, name)][:] = array
+        self._published[block.name][:] = block.output_buffer
 
     def _read(self, block: Block, stepped: set[str] = frozenset()) -> None:
         """Copy the block's inputs from their sources: published values, or — for sources
