@@ -50,6 +50,7 @@ class ExperimentSection:
 @dataclass(frozen=True)
 class BlockSpec:
     period: float = checked(positive)
+    offset: float = checked(non_negative, default=0.0)
     type: str | None = None
     fmu: str | None = None
     plant: str | None = None
@@ -133,6 +134,12 @@ def _parse_signal(text: str, path: Path, key: str) -> tuple[str, str]:
 
 
 def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
+    block = _construct_block(name, spec, path, seed)
+    block.offset_ns = _ns(spec.offset, path, f"blocks.{name}.offset")
+    return block
+
+
+def _construct_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
     key = f"blocks.{name}"
     period_ns = _ns(spec.period, path, f"{key}.period")
     if sum(x is not None for x in (spec.type, spec.fmu, spec.plant)) != 1:

@@ -191,3 +191,66 @@ period = 0.01
     assert table["time"].iloc[-1] == pytest.approx(metadata["last_recorded_time_s"])
     assert table["time"].iloc[-1] < 5.0
     np.testing.assert_allclose(np.diff(table["time"]), 0.01)
+
+
+def test_offset_block_runs_at_offset_plus_multiples_of_its_period():
+    """Sample time [4 ms, 1 ms] fed by a 1-ms clock: runs at 1, 5, 9 ms with the clock's
+    value at those times; its output holds its initial value before the first run."""
+    clock, probe, after = Clock("clock", _ms(1), None), Probe("probe", _ms(4), None), Probe("after", _ms(1), None)
+    probe.offset_ns = _ms(1)
+    _simulate([clock, probe, after], [("clock", "t", "probe", "u"), ("probe", "y", "after", "u")], 10)
+    assert probe.log == pytest.approx([(1.0, 0.001), (5.0, 0.005), (9.0, 0.009)], abs=1e-15)
+    assert [v for _, v in after.log] == pytest.approx([0.0] + [0.001] * 4 + [0.005] * 4 + [0.009] * 2, abs=1e-15)
+
+
+def test_offset_in_an_experiment_file(tmp_path):
+    exp = tmp_path / "offset.toml"
+    exp.write_text("""
+[experiment]
+name = "offset"
+duration = 0.01
+[blocks.wave]
+type = "sinusoid"
+period = 0.004
+offset = 0.001
+params = { amplitude = [1.0], frequency = [25.0] }
+""")
+    run_experiment(load_experiment(exp), tmp_path / "run", show_progress=False)
+    table = pd.read_csv(tmp_path / "run" / "results.csv")
+    assert len(table) == 11  # base tick = gcd(4 ms, 1 ms) = 1 ms
+    wave = table["wave.q"].to_numpy()
+    expected = [0.0] + [np.sin(2 * np.pi * 25.0 * t) for t in (0.001,) * 4 + (0.005,) * 4 + (0.009,) * 2]
+    np.testing.assert_allclose(wave, expected, atol=1e-15)
+
+
+def test_ctrl_c_keeps_the_rows_and_says_interrupted(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    exp = tmp_path / "long.toml"
+    exp.write_text("""
+[experiment]
+name = "long"
+duration = 600.0
+[blocks.wave]
+type = "sinusoid"
+period = 0.0001
+params = { amplitude = [1.0], frequency = [1.0] }
+""")
+    process = subprocess.Popen([sys.executable, "-m", "cdrm_cosim.cli", "run", str(exp), "--out", str(tmp_path / "run"),
+                                "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    results = tmp_path / "run" / "results.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not results.exists() or results.stat().st_size < 10_000):
+        time.sleep(0.1)
+    process.send_signal(signal.SIGINT)
+    _out, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    metadata = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert metadata["status"] == "interrupted" and "Ctrl-C" in metadata["reason"]
+    table = pd.read_csv(results)
+    assert len(table) == metadata["rows"] > 10
+    np.testing.assert_allclose(np.diff(table["time"]), 1e-4, rtol=1e-9)
+    assert "Traceback" not in err

@@ -65,6 +65,9 @@ class Block(ABC):
             raise ValueError(f"block {name!r}: period must be > 0 ns, got {period_ns}")
         self.name = name
         self.period_ns = int(period_ns)
+        #: sample-time offset (ns, Simulink's [period, offset]): the block runs at
+        #: t = offset + k·period; before its first run its outputs hold their initial values
+        self.offset_ns = 0
         self.input_ports: tuple[Port, ...] = ()
         self.output_ports: tuple[Port, ...] = ()
         self.input_buffer = np.zeros(0)
@@ -105,4 +108,4 @@ class Block(ABC):
 
     def describe(self) -> dict:
         """Versions, checksums and parameters for ``run.json``."""
-        return {"type": type(self).__name__, "period_ns": self.period_ns}
+        return {"type": type(self).__name__, "period_ns": self.period_ns, "offset_ns": self.offset_ns}

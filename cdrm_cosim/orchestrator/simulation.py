@@ -1,7 +1,8 @@
 """The fixed-step multi-rate co-simulation loop.
 
-Time is an integer count of nanoseconds stepping by the base tick. A block is due when
-t mod period = 0. Within the tick at t:
+Time is an integer count of nanoseconds stepping by the base tick (the GCD of all periods
+and offsets). A block is due when t ≥ offset and (t − offset) mod period = 0. Within the
+tick at t:
   1. due non-feed-through blocks (FMUs, delays) publish the outputs their last step produced
      (their values at t); scenario events due at t are applied;
   2. due feed-through blocks (controllers, sources) read their inputs (the published values,
@@ -61,7 +62,7 @@ class Simulation:
         self.events = sorted(events, key=lambda e: e.time_ns)
         self.coupling = coupling
         check_connection_rates(self.blocks, self.connections)
-        self.tick_ns = base_tick([b.period_ns for b in blocks])
+        self.tick_ns = base_tick([b.period_ns for b in blocks] + [b.offset_ns for b in blocks if b.offset_ns])
         self.feedthrough = [self.blocks[n] for n in feedthrough_order(self.blocks, self.connections)]
         self.stateful = [b for b in blocks if not b.feedthrough]
         # published values: feed-through blocks publish their output arrays directly,
@@ -117,26 +118,26 @@ class Simulation:
             raise ValueError(f"end time {end_ns} ns is not a multiple of the base tick {tick} ns")
         events = list(self.events)
         gauss_seidel = self.coupling == "gauss-seidel"
-        feedthrough = [(b, b.period_ns, b.period_ns * 1e-9) for b in self.feedthrough]
-        stateful = [(b, b.period_ns, b.period_ns * 1e-9) for b in self.stateful]
+        feedthrough = [(b, b.period_ns, b.offset_ns, b.period_ns * 1e-9) for b in self.feedthrough]
+        stateful = [(b, b.period_ns, b.offset_ns, b.period_ns * 1e-9) for b in self.stateful]
         t_ns = 0
         while True:
             t = t_ns * 1e-9
-            for block, period, _dt in stateful:
-                if t_ns % period == 0:
+            for block, period, offset, _dt in stateful:
+                if t_ns >= offset and (t_ns - offset) % period == 0:
                     self._publish(block)
             while events and events[0].time_ns <= t_ns:
                 event = events.pop(0)
                 self.blocks[event.block].set_parameter(event.name, event.value)
-            for block, period, dt in feedthrough:
-                if t_ns % period == 0:
+            for block, period, offset, dt in feedthrough:
+                if t_ns >= offset and (t_ns - offset) % period == 0:
                     self._read(block)
                     block.step(t, dt)
             for observer in observers:
                 observer.observe(t_ns)
             if t_ns >= end_ns:
                 break
-            due = [(block, dt) for block, period, dt in stateful if t_ns % period == 0]
+            due = [(block, dt) for block, period, offset, dt in stateful if t_ns >= offset and (t_ns - offset) % period == 0]
             if gauss_seidel:
                 stepped: set[str] = set()
                 for block, dt in due:
