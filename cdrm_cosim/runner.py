@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import json
 import platform
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from importlib.metadata import version
@@ -74,6 +76,24 @@ def _versions() -> dict[str, str]:
             **{p: version(p) for p in packages}}
 
 
+class _StopRequest:
+    """While a run goes, SIGINT (Ctrl-C) only sets a flag that the loop checks between ticks."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._request)
+
+    def _request(self, _signum, _frame) -> None:
+        self.requested = True
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
 def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = True) -> RunOutcome:
     out_dir.mkdir(parents=True, exist_ok=True)
     simulation = experiment.simulation
@@ -86,8 +106,11 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         bar = tqdm(total=experiment.duration_ns / 1e9, unit="s", desc=experiment.spec.experiment.name,
                    delay=2.0, disable=not show_progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
         shown = [0]
+        stop = _StopRequest()
 
         def progress(t_ns: int) -> None:
+            if stop.requested:  # Ctrl-C takes effect between ticks: every written row is whole
+                raise KeyboardInterrupt
             if t_ns - shown[0] >= 10_000_000:  # every 10 ms of simulated time
                 bar.update((t_ns - shown[0]) / 1e9)
                 shown[0] = t_ns
@@ -102,6 +125,7 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         except Exception as err:  # a Python block raised: the run failed, the rows stay
             status, reason = "failed", f"{type(err).__name__}: {err}"
         finally:
+            stop.restore()
             bar.close()
             simulation.terminate()
     wall = time.perf_counter() - start

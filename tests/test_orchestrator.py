@@ -199,7 +199,8 @@ def test_offset_block_runs_at_offset_plus_multiples_of_its_period():
     clock, probe, after = Clock("clock", _ms(1), None), Probe("probe", _ms(4), None), Probe("after", _ms(1), None)
     probe.offset_ns = _ms(1)
     _simulate([clock, probe, after], [("clock", "t", "probe", "u"), ("probe", "y", "after", "u")], 10)
-    assert probe.log == pytest.approx([(1.0, 0.001), (5.0, 0.005), (9.0, 0.009)], abs=1e-15)
+    assert [t for t, _ in probe.log] == [1.0, 5.0, 9.0]
+    assert [v for _, v in probe.log] == pytest.approx([0.001, 0.005, 0.009], abs=1e-15)
     assert [v for _, v in after.log] == pytest.approx([0.0] + [0.001] * 4 + [0.005] * 4 + [0.009] * 2, abs=1e-15)
 
 
