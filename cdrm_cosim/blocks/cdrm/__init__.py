@@ -2,3 +2,5 @@
 
 Each module below adds its block types to the registry on import.
 """
+
+from cdrm_cosim.blocks.cdrm import adaptive  # noqa: F401
