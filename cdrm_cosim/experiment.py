@@ -280,6 +280,9 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
             block = owners[-1] if owners else "plant_arm"
         if block not in blocks:
             raise ConfigError(path, f"{key}.target", f"no block named {block!r}")
+        if (block, name) in connected_inputs:
+            raise ConfigError(path, f"{key}.target", f"input {event.target} is driven by {connected_inputs[(block, name)]!r}; "
+                                                     "an event would be overwritten at the next tick")
         if event.value is None:
             raise ConfigError(path, f"{key}.value", "missing required key")
         value = tuple(float(v) for v in event.value) if isinstance(event.value, list) else event.value

@@ -62,6 +62,8 @@ CASES = [
      "events[0].target: no block named 'ghost'"),
     ("event off the tick", "[blocks.ref]", "[[events]]\ntime = 0.0505\ntarget = \"plant.k\"\nvalue = 1.0\n\n[blocks.ref]",
      "not on the base tick"),
+    ("event on a driven input", "[blocks.ref]", "[[events]]\ntime = 0.05\ntarget = \"plant.force\"\nvalue = 1.0\n\n[blocks.ref]",
+     "events[0].target: input plant.force is driven by"),
     ("unknown output signal", "[blocks.ref]", '[outputs]\nsignals = ["plant.height"]\n\n[blocks.ref]', "outputs.signals[0]: no output 'plant.height'"),
     ("zero decimation", "[blocks.ref]", "[outputs]\ndecimation = 0\n\n[blocks.ref]", "outputs.decimation: must be > 0"),
     ("bad TOML", "[blocks.pid]", "[blocks.pid", "invalid TOML"),

@@ -255,3 +255,36 @@ params = { amplitude = [1.0], frequency = [1.0] }
     assert len(table) == metadata["rows"] > 10
     np.testing.assert_allclose(np.diff(table["time"]), 1e-4, rtol=1e-9)
     assert "Traceback" not in err
+
+
+def test_scenario_events_set_an_input_and_a_parameter(tmp_path):
+    """At 0.5 s a 10 N force is switched on and at 1.0 s the spring is stiffened to 400 N/m;
+    the recorded motion equals the exact ZOH recursion with the same switches."""
+    exp = tmp_path / "events.toml"
+    exp.write_text("""
+[experiment]
+name = "events"
+duration = 1.5
+[blocks.plant]
+plant = "examples/mass_spring_damper"
+period = 0.001
+start = { x0 = 0.1 }
+[[events]]
+time = 0.5
+target = "plant.force"
+value = 10.0
+[[events]]
+time = 1.0
+target = "plant.k"
+value = 400.0
+""")
+    assert run_experiment(load_experiment(exp), tmp_path / "run", show_progress=False).status == "complete"
+    position = pd.read_csv(tmp_path / "run" / "results.csv")["plant.position"].to_numpy()
+    h, x, expected = 1e-3, np.array([0.1, 0.0]), []
+    for step in range(1501):
+        expected.append(x[0])
+        k = 400.0 if step >= 1000 else 100.0
+        force = 10.0 if step >= 500 else 0.0
+        discrete = control.c2d(control.ss([[0.0, 1.0], [-k, -2.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]]), h)
+        x = np.asarray(discrete.A) @ x + np.asarray(discrete.B)[:, 0] * force
+    np.testing.assert_allclose(position, expected, atol=1e-9)
