@@ -2,6 +2,7 @@
 
     [experiment]   name, description, duration (s), seed, coupling ("jacobi"|"gauss-seidel")
     [plant]        robot, fidelity, period (s), start = {…}: the robot's plant FMU(s), signals plant.PORT
+    [plants.NAME]  the same for several plants in one experiment (signals NAME.PORT)
     [blocks.NAME]  type = "<built-in block type>", period (s), [blocks.NAME.params] …
                    or fmu = "path.fmu" (relative to the experiment file), period, [blocks.NAME.start] …
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
@@ -89,6 +90,7 @@ class ExperimentFile:
     experiment: ExperimentSection
     blocks: dict[str, BlockSpec] = field(default_factory=dict)
     plant: PlantSection | None = None
+    plants: dict[str, PlantSection] = field(default_factory=dict)
     connections: tuple[str, ...] = ()
     events: tuple[EventSpec, ...] = ()
     outputs: OutputsSection = field(default_factory=OutputsSection)
@@ -179,51 +181,69 @@ def _construct_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block
 
 #: internal couplings of the split plant: (drive output, arm input) and (arm output, drive input)
 SPLIT_COUPLING = (
-    ("plant_drive", "cable_payout", "plant_arm", "cable_payout"),
-    ("plant_drive", "cable_payout_velocity", "plant_arm", "cable_payout_velocity"),
-    ("plant_arm", "cable_tension", "plant_drive", "cable_tension"),
+    ("drive", "cable_payout", "arm", "cable_payout"),
+    ("drive", "cable_payout_velocity", "arm", "cable_payout_velocity"),
+    ("arm", "cable_tension", "drive", "cable_tension"),
 )
 
 
-def _build_plant(spec: PlantSection, path: Path) -> tuple[dict[str, Block], list[Connection]]:
+@dataclass
+class _PlantGroup:
+    """A plant's FMU blocks: one, or the split pair ``NAME_drive`` and ``NAME_arm``."""
+
+    name: str
+    blocks: dict[str, Block]
+
+    def resolve(self, port: str, kind: str) -> str | None:
+        """The block providing ``NAME.port`` (the arm first; coupled inputs are internal)."""
+        if len(self.blocks) == 1:
+            return self.name
+        for part in ("arm", "drive"):
+            block = self.blocks[f"{self.name}_{part}"]
+            ports = block.outputs if kind == "output" else block.inputs
+            internal = kind == "input" and any(c[2:] == (part, port) for c in SPLIT_COUPLING)
+            if port in ports and not internal:
+                return block.name
+        return None
+
+    def owner_of_variable(self, variable: str) -> str:
+        """The FMU block with that variable (the arm when both have it)."""
+        owners = [n for n, b in self.blocks.items() if variable in b.variables]
+        return owners[-1] if owners else next(iter(self.blocks))
+
+
+def _build_plant(name: str, spec: PlantSection, path: Path, fidelity: str | None) -> tuple[_PlantGroup, list[Connection]]:
     """The plant FMU block(s) of a robot at a fidelity, built into fmus/ on first use."""
     from plant_models.cdrm_plant.definitions import LEVELS
     from plant_models.cdrm_plant.export import ensure_fmu
 
-    if spec.fidelity not in LEVELS:
-        raise ConfigError(path, "plant.fidelity", f"unknown fidelity {spec.fidelity!r} (known: {', '.join(LEVELS)})")
+    key = "plant" if name == "plant" else f"plants.{name}"
+    level = fidelity or spec.fidelity
+    if level not in LEVELS:
+        where = "--fidelity" if fidelity else f"{key}.fidelity"
+        raise ConfigError(path, where, f"unknown fidelity {level!r} (known: {', '.join(LEVELS)})")
     robot = spec.robot
     if robot.endswith(".toml") and not Path(robot).is_absolute():
         robot = str((path.parent / robot).resolve())
     try:
-        fmu_paths = ensure_fmu(robot, spec.fidelity, FMU_DIR)
+        fmu_paths = ensure_fmu(robot, level, FMU_DIR)
     except CompilerNotFoundError as err:
-        raise ConfigError(path, "plant.fidelity", str(err)) from None
+        raise ConfigError(path, f"{key}.fidelity", str(err)) from None
     except ConfigError as err:
-        raise ConfigError(path, "plant.robot", str(err)) from None
-    period_ns = _ns(spec.period, path, "plant.period")
-    names = ["plant"] if len(fmu_paths) == 1 else ["plant_drive", "plant_arm"]
-    blocks: dict[str, Block] = {}
-    for name, fmu_path in zip(names, fmu_paths):
-        blocks[name] = FmuBlock(name, period_ns, fmu_path)
-    for key, value in spec.start.items():
-        owners = [b for b in blocks.values() if key in b.variables]
+        raise ConfigError(path, f"{key}.robot", str(err)) from None
+    period_ns = _ns(spec.period, path, f"{key}.period")
+    names = [name] if len(fmu_paths) == 1 else [f"{name}_drive", f"{name}_arm"]
+    group = _PlantGroup(name, {n: FmuBlock(n, period_ns, p) for n, p in zip(names, fmu_paths)})
+    for variable, value in spec.start.items():
+        owners = [b for b in group.blocks.values() if variable in b.variables]
         if not owners:
-            raise ConfigError(path, f"plant.start.{key}", f"no FMU variable {key!r} at fidelity {spec.fidelity!r}")
+            raise ConfigError(path, f"{key}.start.{variable}", f"no FMU variable {variable!r} at fidelity {level!r}")
         for block in owners:
-            block.start_values[key] = value
-    internal = [Connection(*c) for c in SPLIT_COUPLING] if len(blocks) == 2 else []
-    return blocks, internal
-
-
-def _resolve(blocks: dict[str, Block], block: str, port: str, kind: str) -> tuple[str, str]:
-    """``plant.PORT`` names the split plant's drive or arm FMU, whichever has the port."""
-    if block == "plant" and "plant" not in blocks and "plant_arm" in blocks:
-        for name in ("plant_arm", "plant_drive"):
-            ports = blocks[name].outputs if kind == "output" else blocks[name].inputs
-            if port in ports and not (kind == "input" and any(c[2:] == (name, port) for c in SPLIT_COUPLING)):
-                return name, port
-    return block, port
+            block.start_values[variable] = value
+    internal = []
+    if len(names) == 2:
+        internal = [Connection(f"{name}_{a}", ap, f"{name}_{b}", bp) for a, ap, b, bp in SPLIT_COUPLING]
+    return group, internal
 
 
 def _ns(seconds: float, path: Path, key: str) -> int:
@@ -233,30 +253,53 @@ def _ns(seconds: float, path: Path, key: str) -> int:
         raise ConfigError(path, err.key, err.reason) from None
 
 
-def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
-    """Read, validate and build an experiment; raises ConfigError on any problem."""
+def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str | None = None) -> Experiment:
+    """Read, validate and build an experiment; raises ConfigError on any problem.
+    ``fidelity`` replaces the fidelity of every plant."""
     path = Path(path)
     raw = read_toml(path)
     table = apply_overrides(raw, list(overrides), path)
     spec: ExperimentFile = from_table(ExperimentFile, table, path)
-    if not spec.blocks and spec.plant is None:
+    plant_specs = dict(spec.plants)
+    if spec.plant is not None:
+        if "plant" in plant_specs:
+            raise ConfigError(path, "plants.plant", "already given as [plant]")
+        plant_specs = {"plant": spec.plant, **plant_specs}
+    if not spec.blocks and not plant_specs:
         raise ConfigError(path, "blocks", "an experiment needs at least one block")
+    if fidelity is not None and not plant_specs:
+        raise ConfigError(path, "--fidelity", "the experiment has no [plant] table")
     blocks: dict[str, Block] = {}
     connections: list[Connection] = []
-    if spec.plant is not None:
-        blocks, connections = _build_plant(spec.plant, path)
+    groups: dict[str, _PlantGroup] = {}
+    for name, plant_spec in plant_specs.items():
+        group, internal = _build_plant(name, plant_spec, path, fidelity)
+        groups[name] = group
+        blocks.update(group.blocks)
+        connections.extend(internal)
     for name, block_spec in spec.blocks.items():
-        if name in blocks or (name == "plant" and spec.plant is not None):
-            raise ConfigError(path, f"blocks.{name}", "the name is taken by the [plant] section")
+        if name in blocks or name in groups:
+            raise ConfigError(path, f"blocks.{name}", "the name is taken by a plant")
         blocks[name] = _build_block(name, block_spec, path, spec.experiment.seed)
+
+    def resolve(block: str, port: str, kind: str, key: str) -> tuple[str, str]:
+        if block not in groups:
+            return block, port
+        group = groups[block]
+        resolved = group.resolve(port, kind)
+        if resolved is None:
+            ports = sorted({p for b in group.blocks.values() for p in (b.outputs if kind == "output" else b.inputs)})
+            raise ConfigError(path, key, f"plant {block!r} at this fidelity has no {kind} {port!r} ({kind}s: {', '.join(ports)})")
+        return resolved, port
+
     connected_inputs: dict[tuple[str, str], str] = {}
     for i, text in enumerate(spec.connections):
         key = f"connections[{i}]"
         source_text, arrow, target_text = text.partition("->")
         if not arrow:
             raise ConfigError(path, key, f"expected 'source.port -> target.port', got {text!r}")
-        source, source_port = _resolve(blocks, *_parse_signal(source_text, path, key), "output")
-        target, target_port = _resolve(blocks, *_parse_signal(target_text, path, key), "input")
+        source, source_port = resolve(*_parse_signal(source_text, path, key), "output", key)
+        target, target_port = resolve(*_parse_signal(target_text, path, key), "input", key)
         for block, port, kind in ((source, source_port, "output"), (target, target_port, "input")):
             if block not in blocks:
                 raise ConfigError(path, key, f"no block named {block!r}")
@@ -275,9 +318,8 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
     for i, event in enumerate(spec.events):
         key = f"events[{i}]"
         block, name = _parse_signal(event.target, path, f"{key}.target")
-        if block == "plant" and "plant_arm" in blocks:
-            owners = [b for b in ("plant_drive", "plant_arm") if name in blocks[b].variables]
-            block = owners[-1] if owners else "plant_arm"
+        if block in groups:
+            block = groups[block].owner_of_variable(name)
         if block not in blocks:
             raise ConfigError(path, f"{key}.target", f"no block named {block!r}")
         if (block, name) in connected_inputs:
@@ -296,7 +338,7 @@ def load_experiment(path: str | Path, overrides: list[str] = ()) -> Experiment:
         for i, text in enumerate(spec.outputs.signals):
             key = f"outputs.signals[{i}]"
             label, port = _parse_signal(text, path, key)
-            block, port = _resolve(blocks, label, port, "output")
+            block, port = resolve(label, port, "output", key)
             if block not in blocks or port not in blocks[block].outputs:
                 raise ConfigError(path, key, f"no output {text!r}")
             signals.append((block, port, label))

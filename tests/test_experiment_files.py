@@ -114,3 +114,42 @@ def test_set_overrides_a_value(tmp_path):
                            "--set", "experiment.duration=0.05", "--no-figures"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert len((tmp_path / "r" / "results.csv").read_text().splitlines()) == 1 + 51
+
+
+CDRM = """
+connections = ["controller.command -> plant.tau", "plant.q -> controller.measurement"]
+[experiment]
+name = "cdrm"
+duration = 0.01
+[plant]
+robot = "cdrm8"
+fidelity = "joint-torque"
+period = 0.001
+[blocks.controller]
+type = "pid"
+period = 0.001
+params = { kp = [1.0], size = 8 }
+"""
+
+
+def test_fidelity_flag_swaps_the_plant_and_names_what_it_cannot_drive(tmp_path, capsys):
+    path = tmp_path / "cdrm.toml"
+    path.write_text(CDRM)
+    assert cli.main(["validate", str(path)]) == 0
+    assert cli.main(["validate", str(path), "--fidelity", "ideal-cable"]) == 2
+    assert "connections[0]: block 'plant' has no input 'tau' (inputs: tension)" in capsys.readouterr().err
+    assert cli.main(["validate", str(path), "--fidelity", "split"]) == 2
+    assert "plant 'plant' at this fidelity has no input 'tau'" in capsys.readouterr().err
+    assert cli.main(["validate", str(path), "--fidelity", "rigid"]) == 2
+    assert "--fidelity: unknown fidelity 'rigid'" in capsys.readouterr().err
+
+
+def test_two_named_plants_in_one_experiment(tmp_path):
+    path = tmp_path / "two.toml"
+    path.write_text(CDRM.replace("[plant]", "[plants.left]").replace("plant.", "left.")
+                    + '\n[plants.right]\nrobot = "cdrm8"\nfidelity = "split"\nperiod = 0.001\n')
+    from cdrm_cosim.experiment import load_experiment
+
+    experiment = load_experiment(path)
+    assert {"left", "right_drive", "right_arm", "controller"} == set(experiment.simulation.blocks)
+    assert ("right_arm", "q", "right") in experiment.signals or ("right_arm", "q", "right_arm") in experiment.signals

@@ -11,13 +11,10 @@ from cdrm_cosim.experiment import Experiment, load_experiment
 def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("experiment", type=Path, help="experiment file (TOML)")
     parser.add_argument("--fidelity", help="plant fidelity: joint-torque, ideal-cable, motor-cable or split "
-                                           "(overrides [plant] fidelity)")
+                                           "(replaces the fidelity of every plant)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
 
 
 def load_from_arguments(args: argparse.Namespace) -> Experiment:
-    overrides = list(args.overrides)
-    if args.fidelity:
-        overrides.append(f'plant.fidelity="{args.fidelity}"')
-    return load_experiment(args.experiment, overrides)
+    return load_experiment(args.experiment, args.overrides, args.fidelity)
