@@ -80,6 +80,31 @@ class EventSpec:
 
 
 @dataclass(frozen=True)
+class ReportLoop:
+    """One controlled loop of a comparison: the signals the report reads (``block.port``)."""
+
+    label: str
+    joint: str
+    tension: str | None = None
+    motor_torque: str | None = None
+    theta: str | None = None
+    infeasible: str | None = None
+
+
+@dataclass(frozen=True)
+class ReportSection:
+    """What ``cdrm-cosim report`` compares: loops against one reference, metrics after
+    ``transient`` s, minimum tension after ``converged`` s, tensions against ``t_min`` N."""
+
+    title: str
+    reference: str
+    loops: tuple[ReportLoop, ...]
+    transient: float = checked(non_negative, default=1.0)
+    converged: float = checked(non_negative, default=2.0)
+    t_min: float | None = None
+
+
+@dataclass(frozen=True)
 class OutputsSection:
     signals: tuple[str, ...] | None = None
     decimation: int = checked(positive, default=1)
@@ -94,6 +119,7 @@ class ExperimentFile:
     connections: tuple[str, ...] = ()
     events: tuple[EventSpec, ...] = ()
     outputs: OutputsSection = field(default_factory=OutputsSection)
+    report: ReportSection | None = None
 
 
 @dataclass
@@ -342,6 +368,16 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
             if block not in blocks or port not in blocks[block].outputs:
                 raise ConfigError(path, key, f"no output {text!r}")
             signals.append((block, port, label))
+    if spec.report is not None:
+        recorded = {f"{label}.{port}" for _block, port, label in signals}
+        wanted = [("report.reference", spec.report.reference)] + [
+            (f"report.loops[{i}].{name}", getattr(loop, name))
+            for i, loop in enumerate(spec.report.loops)
+            for name in ("joint", "tension", "motor_torque", "theta", "infeasible")
+        ]
+        for key, signal in wanted:
+            if signal is not None and signal not in recorded:
+                raise ConfigError(path, key, f"{signal!r} is not a recorded output (add it to [outputs] signals)")
     try:
         simulation = Simulation(list(blocks.values()), connections, events, spec.experiment.coupling)
     except ScheduleError as err:

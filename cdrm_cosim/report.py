@@ -1,0 +1,192 @@
+"""Markdown reports comparing controlled loops across run directories.
+
+Each run's experiment declares a ``[report]`` table (see :class:`cdrm_cosim.experiment.
+ReportSection`): the reference signal and, per loop, the joint, tension, motor-torque,
+parameter-estimate and infeasible-count signals. The report draws, per run, the joint
+errors per joint for every loop, the cable tensions against t_min, the estimate θ̂ and the
+motor torques, and tabulates RMS / max joint error after the transient, the minimum tension
+after ``converged``, the time any cable spends below t_min, infeasible steps and the
+real-time factor.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from cdrm_cosim.config import UsageError  # noqa: E402
+
+
+@dataclass(frozen=True)
+class LoopMetrics:
+    """Metrics of one loop of one run (SI units)."""
+
+    run: str
+    label: str
+    rms_error: float  # rad, all joints, after the transient
+    max_error: float  # rad
+    min_tension: float | None  # N, after θ̂ has converged
+    time_below_t_min: float | None  # s, any cable below t_min - 0.5 N, after converging
+    infeasible_steps: int | None
+    real_time_factor: float | None
+
+
+def _columns(table: pd.DataFrame, signal: str) -> list[str]:
+    prefix = f"{signal}["
+    columns = [c for c in table.columns if c == signal or c.startswith(prefix)]
+    if not columns:
+        raise UsageError(f"signal {signal!r} not found in results.csv")
+    return columns
+
+
+def _load(run_dir: Path) -> tuple[pd.DataFrame, dict, dict]:
+    if not (run_dir / "results.csv").exists() or not (run_dir / "run.json").exists():
+        raise UsageError(f"{run_dir}: not a run directory (needs results.csv and run.json)")
+    metadata = json.loads((run_dir / "run.json").read_text())
+    report = metadata.get("resolved_experiment", {}).get("report")
+    if not report:
+        raise UsageError(f"{run_dir}: its experiment has no [report] table")
+    return pd.read_csv(run_dir / "results.csv"), metadata, report
+
+
+def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
+    """The metrics of every loop of one run."""
+    table, metadata, report = _load(run_dir)
+    time = table["time"].to_numpy()
+    after_transient = time >= report.get("transient", 1.0)
+    converged = time >= report.get("converged", 2.0)
+    t_min = report.get("t_min")
+    reference = table[_columns(table, report["reference"])].to_numpy()
+    step = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
+    metrics = []
+    for loop in report["loops"]:
+        error = table[_columns(table, loop["joint"])].to_numpy() - reference
+        late = error[after_transient]
+        min_tension = time_below = None
+        if loop.get("tension"):
+            tension = table[_columns(table, loop["tension"])].to_numpy()[converged]
+            if len(tension):
+                min_tension = float(tension.min())
+                if t_min is not None:
+                    time_below = float(np.any(tension < t_min - 0.5, axis=1).sum() * step)
+        infeasible = None
+        if loop.get("infeasible"):
+            infeasible = int(table[_columns(table, loop["infeasible"])[0]].iloc[-1])
+        metrics.append(LoopMetrics(
+            run=run_dir.name, label=loop["label"],
+            rms_error=float(np.sqrt(np.mean(late**2))) if late.size else float("nan"),
+            max_error=float(np.abs(late).max()) if late.size else float("nan"),
+            min_tension=min_tension, time_below_t_min=time_below, infeasible_steps=infeasible,
+            real_time_factor=metadata.get("real_time_factor"),
+        ))
+    return metrics
+
+
+def _figure_errors(table, report, path: Path) -> None:
+    reference = table[_columns(table, report["reference"])].to_numpy()
+    n = reference.shape[1]
+    cols = 2
+    rows = (n + 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(10, 1.9 * rows), sharex=True, squeeze=False)
+    for loop in report["loops"]:
+        error = table[_columns(table, loop["joint"])].to_numpy() - reference
+        for j in range(n):
+            axes[j // cols, j % cols].plot(table["time"], error[:, j], label=loop["label"], linewidth=1.0)
+    for j in range(n):
+        ax = axes[j // cols, j % cols]
+        ax.set_ylabel(f"e{j + 1} [rad]")
+        ax.grid(True, alpha=0.3)
+        ax.axvline(report.get("transient", 1.0), color="grey", linewidth=0.6, linestyle=":")
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"{report['title']}: joint errors e = q − q_d")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Path, line: float | None = None) -> bool:
+    loops = [loop for loop in report["loops"] if loop.get(key)]
+    if not loops:
+        return False
+    fig, axes = plt.subplots(len(loops), 1, figsize=(10, 2.8 * len(loops)), sharex=True, squeeze=False)
+    for ax, loop in zip(axes[:, 0], loops):
+        for column in _columns(table, loop[key]):
+            ax.plot(table["time"], table[column], linewidth=0.8)
+        if line is not None:
+            ax.axhline(line, color="red", linewidth=1.0, linestyle="--", label=f"t_min = {line:g} N")
+            ax.legend(fontsize=8, loc="upper right")
+        ax.set_ylabel(ylabel)
+        ax.set_title(loop["label"], fontsize=9)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(f"{report['title']}: {title}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _fmt(value, spec: str) -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def write_report(run_dirs: list[Path], out: Path) -> Path:
+    """Write the Markdown report ``out`` (figures beside it) for the given run directories."""
+    out = Path(out)
+    figure_dir = out.parent / (out.stem + "_figures")
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    lines = ["# cdrm-cosim report", ""]
+    all_metrics: list[LoopMetrics] = []
+    sections = []
+    for run_dir in map(Path, run_dirs):
+        table, metadata, report = _load(run_dir)
+        metrics = loop_metrics(run_dir)
+        all_metrics.extend(metrics)
+        name = run_dir.name
+        section = [f"## {report['title']} (`{name}`)", "",
+                   f"Experiment `{metadata.get('experiment_file')}`, status **{metadata.get('status')}**"
+                   + (f" ({metadata.get('reason')})" if metadata.get("reason") else "")
+                   + f", {metadata.get('duration_s')} s simulated in {metadata.get('wall_time_s', 0):.1f} s "
+                   f"(real-time factor {_fmt(metadata.get('real_time_factor'), '.1f')}).", ""]
+        errors = figure_dir / f"{name}_joint_errors.png"
+        _figure_errors(table, report, errors)
+        section.append(f"![joint errors]({errors.relative_to(out.parent)})")
+        for key, ylabel, title, line in (
+            ("tension", "t [N]", "cable tensions", report.get("t_min")),
+            ("theta", "θ̂", "parameter estimates θ̂", None),
+            ("motor_torque", "τ_m [N·m]", "motor torques", None),
+        ):
+            figure = figure_dir / f"{name}_{key}.png"
+            if _figure_per_loop(table, report, key, ylabel, title, figure, line):
+                section.append(f"![{title}]({figure.relative_to(out.parent)})")
+        section.append("")
+        sections.append(section)
+    lines += [
+        "## Metrics",
+        "",
+        "RMS and max joint error over all joints after each run's transient; minimum tension and time with any "
+        "cable below t_min − 0.5 N after the estimate has converged.",
+        "",
+        "| run | loop | RMS error [rad] | max error [rad] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for m in all_metrics:
+        lines.append(f"| {m.run} | {m.label} | {m.rms_error:.3e} | {m.max_error:.3e} | {_fmt(m.min_tension, '.2f')} | "
+                     f"{_fmt(m.time_below_t_min, '.3f')} | {_fmt(m.infeasible_steps, 'd')} | {_fmt(m.real_time_factor, '.1f')} |")
+    lines.append("")
+    for section in sections:
+        lines += section
+    out.write_text("\n".join(lines) + "\n")
+    (out.parent / (out.stem + "_metrics.json")).write_text(
+        json.dumps([m.__dict__ for m in all_metrics], indent=2) + "\n")
+    return out
