@@ -143,6 +143,47 @@ def test_motor_loop_steady_state_outputs_tension_feedforward(cdrm8, rng):
     np.testing.assert_allclose(block.outputs["motor_torque"][1:], k_t * t_d[1:], rtol=1e-12)
 
 
+@pytest.mark.parametrize("tension_rate", ["neglect", "difference"])
+def test_motor_loop_desired_motor_rate_matches_numerical_derivative(cdrm8, rng, tension_rate):
+    """Motors exactly on a moving desired trajectory (θ_m = θ_m,d(t), θ̇_m = dθ_m,d/dt by central
+    differences of the block's θ_m,d): the block's analytic θ̇_m,d (−J_L(q_d)q̇_d/k_t, plus the
+    t_d-ramp term when tension_rate = "difference") gives s_m ≈ 0, so τ_m is the feed-forward
+    k_t t_d + Ĵ_m θ̈_m,r + B̂_m θ̇_m; a stiff K_m = 0.03 makes any rate error visible."""
+    dt = 2.5e-4
+    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(K_m=(0.03,), tension_rate=tension_rate))
+    block.initialize(0.0)
+    drive = cdrm8.params.drive
+    k_t = drive.drum_radius / drive.gear_ratio
+    amplitude, omega = rng.uniform(-0.3, 0.3, 8), 2 * np.pi * rng.uniform(0.5, 2.0, 8)
+    base, slope = rng.uniform(30.0, 60.0, 12), rng.uniform(-100.0, 100.0, 12)  # N, N/s
+    ramp = tension_rate == "difference"
+
+    def desired(t):
+        return amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t), base + (slope * t if ramp else 0.0)
+
+    def angle(t):
+        q, _, tension = desired(t)
+        return block.desired_motor_angle(tension, q)
+
+    h = 1e-6
+    previous_velocity = None
+    for k in range(6):
+        t = 0.01 + k * dt
+        q, qd, tension = desired(t)
+        velocity = (angle(t + h) - angle(t - h)) / (2 * h)
+        block.inputs["tension_desired"][:] = tension
+        block.inputs["q_desired"][:], block.inputs["qd_desired"][:] = q, qd
+        block.inputs["motor_angle"][:], block.inputs["motor_velocity"][:] = angle(t), velocity
+        block.step(t, dt)
+        np.testing.assert_allclose(block.outputs["motor_angle_error"], 0.0, atol=1e-12)
+        if k >= 2:  # θ̈_m,r = 0 at the first step; the t_d rate starts at the second
+            acceleration = (velocity - previous_velocity) / dt
+            expected = k_t * tension + drive.motor_inertia * acceleration + drive.motor_damping * velocity
+            np.testing.assert_allclose(block.outputs["motor_torque"], expected, rtol=0, atol=1e-6)
+        previous_velocity = velocity
+    assert np.abs(velocity).max() > 1.0  # the motion is not trivial (rad/s)
+
+
 def test_motor_loop_saturates_at_motor_torque_max(cdrm8):
     block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters())
     block.initialize(0.0)
