@@ -17,14 +17,23 @@ Law at step k (time t, period dt = the step's dt):
     τ = Y(q, q̇, q̇_r, q̈_r) θ̂_k - K_D s
     θ̂_(k+1) = Π(θ̂_k - dt Γ Yᵀ s)         (forward Euler of dθ̂/dt = -Γ Yᵀ s)
 
-Π is the box projection [theta_lower, theta_upper] per entry: with ``projection = "physical"``
-masses and friction coefficients are kept ≥ 0 (others free); ``"none"`` (default) is the
-paper's unconstrained law. Λ, K_D are diagonal (lists of 1 or n entries, 1/s and N·m·s/rad);
-Γ is diagonal, given as 1 entry (all), 4 entries (per parameter kind: mass [1/(N·m·s·...)],
-first moment, inertia, friction — see ``cdrm_regressor.KINDS``) or p entries.
-θ̂(0): ``theta0 = "zero"`` (the paper's test) or ``"nominal"`` (θ of the ``robot`` file, with
-``nominal_payload`` kg at the tip). The regressor and the update run in one numba kernel
-(``cdrm_regressor_kernels.adaptive_step``), allocation-free.
+Π is the box projection [lower, upper] per entry: with ``projection = "physical"`` masses and
+friction coefficients are kept ≥ 0 (others free); ``"none"`` (default) is the paper's
+unconstrained law (cdrm8 never needed the projection in the tests' runs). Λ (1/s) and K_D
+(N·m·s/rad) are diagonal, lists of 1 or n entries. Γ is diagonal (units θ-unit²/(N·m·rad)),
+given as 1 entry (all), 4 entries (per parameter kind, ``cdrm_regressor.KINDS``: mass,
+first moment, inertia, friction) or p entries; Γ = 0 switches adaptation off (a PD + θ̂(0)
+feed-forward). θ̂(0): ``theta0 = "zero"`` (the paper's test) or ``"nominal"`` (θ of the
+``robot`` file, with ``nominal_payload`` kg at the tip). The regressor and the update run in
+one numba kernel (``cdrm_regressor_kernels.adaptive_step``), allocation-free: ≈ 4 µs per
+step at 8 DOF, ≈ 9 µs at 16 DOF.
+
+Gains that work for cdrm8 on the joint-torque plant at 1 kHz, θ̂(0) = 0, the reference motion
+compressed to 2 s (tests/test_cdrm_adaptive_block.py): Λ = 10, K_D = (0.6, 0.6, 0.12, 0.12,
+0.06, 0.06, 0.04, 0.04), Γ = (1, 0.1, 1e-3, 1e-3) per kind: RMS joint error after 1 s
+6.8e-4 rad (no load) and 4.7e-3 rad (0.5 kg payload), against 0.14 and 0.28 rad with Γ = 0.
+K_D is bounded by the discrete loop (distal apparent inertia ~1e-4 kg·m², K_D·dt/I ≪ 1);
+Γ = (3, 0.3, 3e-3, 3e-3) with Λ = 20 is better unloaded but diverges with the payload.
 """
 
 from __future__ import annotations
