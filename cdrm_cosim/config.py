@@ -163,6 +163,23 @@ def from_table(cls: type, table: dict[str, Any], file: Path, prefix: str = "") -
         raise ConfigError(file, dotted(err.key), err.reason) from None
 
 
+def read_toml_extending(path: Path, resolve: Callable[[str, Path], Path], chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """Read a TOML file whose top-level ``extends = "NAME"`` takes every value from the file
+    ``resolve(NAME, directory of path)`` and overrides what this file sets (recursively)."""
+    table = read_toml(path)
+    base_name = table.pop("extends", None)
+    if base_name is None:
+        return table
+    if not isinstance(base_name, str):
+        raise ConfigError(path, "extends", "must be a name or path (a string)")
+    base_path = resolve(base_name, path.parent)
+    if base_path.resolve() in chain or base_path.resolve() == path.resolve():
+        raise ConfigError(path, "extends", f"cycle through {base_name!r}")
+    if not base_path.exists():
+        raise ConfigError(path, "extends", f"{base_name!r} not found")
+    return deep_merge(read_toml_extending(base_path, resolve, chain + (path.resolve(),)), table)
+
+
 def deep_merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
     """Return ``base`` updated by ``override``, merging nested tables key by key."""
     merged = dict(base)

@@ -10,7 +10,8 @@
     [[events]]     time (s), target = "block.parameter_or_input", value
     [outputs]      signals = ["block.port", …] (default: every output), decimation (ticks)
 
-Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
+``extends = "other.toml"`` at the top takes every value from that experiment (a path relative
+to this file) and overrides what this file sets. Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
 runs; nothing in the file is evaluated as code.
 """
 
@@ -26,7 +27,7 @@ from typing import Any
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError
 from cdrm_cosim.blocks import registered_block_types
-from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml
+from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml_extending
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, seconds_to_ns
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
 from plant_models.catalog import FMU_DIR, ensure_plant_fmu, plant_names
@@ -283,7 +284,7 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
     """Read, validate and build an experiment; raises ConfigError on any problem.
     ``fidelity`` replaces the fidelity of every plant."""
     path = Path(path)
-    raw = read_toml(path)
+    raw = read_toml_extending(path, lambda name, directory: directory / name)
     table = apply_overrides(raw, list(overrides), path)
     spec: ExperimentFile = from_table(ExperimentFile, table, path)
     plant_specs = dict(spec.plants)

@@ -56,7 +56,7 @@ def test_bad_robot_file_is_one_line_error(tmp_path, case):
 def test_extends_missing_base(tmp_path):
     path = tmp_path / "variant.toml"
     path.write_text('extends = "no_such_robot"\n[robot]\nname = "v"\n')
-    with pytest.raises(ConfigError, match=r"extends: robot 'no_such_robot' not found"):
+    with pytest.raises(ConfigError, match=r"extends: 'no_such_robot' not found"):
         cdrm.load_robot(path)
 
 

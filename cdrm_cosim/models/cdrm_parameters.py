@@ -14,12 +14,11 @@ from pathlib import Path
 from cdrm_cosim.config import (
     ConfigError,
     checked,
-    deep_merge,
     from_table,
     length,
     non_negative,
     positive,
-    read_toml,
+    read_toml_extending,
 )
 
 
@@ -142,21 +141,12 @@ def shipped_robot_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in ROBOTS_DIR.iterdir() if p.name.endswith(".toml"))
 
 
-def _read_with_extends(path: Path, chain: tuple[Path, ...] = ()) -> dict:
-    table = read_toml(path)
-    base_name = table.pop("extends", None)
-    if base_name is None:
-        return table
-    if not isinstance(base_name, str):
-        raise ConfigError(path, "extends", "must be a robot name or path (a string)")
-    base_path = robot_path(base_name)
-    if not base_path.is_absolute() and not base_path.exists():
-        base_path = path.parent / base_path
-    if base_path.resolve() in chain:
-        raise ConfigError(path, "extends", f"cycle through {base_name!r}")
-    if not base_path.exists():
-        raise ConfigError(path, "extends", f"robot {base_name!r} not found")
-    return deep_merge(_read_with_extends(base_path, chain + (path.resolve(),)), table)
+def _resolve_base(name: str, directory: Path) -> Path:
+    """``extends`` names a shipped robot or a file (relative to the extending file)."""
+    candidate = robot_path(name)
+    if not candidate.is_absolute() and not candidate.exists():
+        candidate = directory / candidate
+    return candidate
 
 
 def load_parameters(name_or_path: str | Path) -> CdrmParameters:
@@ -165,7 +155,7 @@ def load_parameters(name_or_path: str | Path) -> CdrmParameters:
     if not path.exists() and path.parent == Path(str(ROBOTS_DIR)):
         shipped = ", ".join(shipped_robot_names())
         raise ConfigError(name_or_path, "", f"no such robot file or shipped robot (shipped: {shipped})")
-    table = _read_with_extends(path, ())
+    table = read_toml_extending(path, _resolve_base)
     params: CdrmParameters = from_table(CdrmParameters, table, path)
     _check_consistency(params, path)
     return params
