@@ -6,14 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Iterable, Sequence
 
-
-def format_value(value: float) -> str:
-    """Shortest text that round-trips the float exactly (reproducible, byte-identical files)."""
-    return repr(float(value))
+import numpy as np
 
 
 class CsvStream:
-    """A CSV file with a header line, flushed after every row."""
+    """A CSV file with a header line, flushed after every row. Values are written as the
+    shortest text that round-trips each float exactly, so equal runs give identical bytes."""
 
     def __init__(self, path: Path, header: Sequence[str]):
         self.path = Path(path)
@@ -27,7 +25,10 @@ class CsvStream:
         return self
 
     def write_row(self, values: Iterable[float]) -> None:
-        self._file.write(",".join(format_value(v) for v in values) + "\n")
+        """Write one row (floats, or a numpy array) and flush it to the file."""
+        if isinstance(values, np.ndarray):
+            values = values.tolist()
+        self._file.write(",".join(map(repr, map(float, values))) + "\n")
         self._file.flush()
 
     def __exit__(self, *exc) -> None:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
+import numpy as np
 from tqdm import tqdm
 
 from cdrm_cosim import __version__
@@ -32,16 +33,22 @@ class ResultsRecorder:
         simulation = experiment.simulation
         self._stream = stream
         self._arrays = [simulation.signal(block, port) for block, port, _label in experiment.signals]
+        self._row = np.zeros(1 + sum(a.size for a in self._arrays))
+        self._slices = []
+        offset = 1
+        for array in self._arrays:
+            self._slices.append(self._row[offset : offset + array.size])
+            offset += array.size
         self._every_ns = simulation.tick_ns * experiment.spec.outputs.decimation
         self.rows = 0
         self.last_time_ns: int | None = None
 
     def observe(self, t_ns: int) -> None:
         if t_ns % self._every_ns == 0:
-            row = [t_ns * 1e-9]
-            for array in self._arrays:
-                row.extend(array)
-            self._stream.write_row(row)
+            self._row[0] = t_ns * 1e-9
+            for target, array in zip(self._slices, self._arrays):
+                target[:] = array
+            self._stream.write_row(self._row)
             self.rows += 1
             self.last_time_ns = t_ns
 

@@ -141,35 +141,11 @@ def test_parameter_errors(table, message):
 
 
 # --- closed loop with the joint-torque plant FMU ------------------------------------------------
-_KEEP_ALIVE = []
-
-
-def _restore_fmpy_print_logger() -> None:
-    """fmpy's native logger proxy has one process-wide target, and FmuBlock's log capture
-    re-points it at the block's own callback; a later fmpy FMU2Slave with fmpy's default
-    callbacks would then log into a dead block (a segfault in test_cdrm_plants). Point it back
-    at fmpy's printing logger (the struct and callback must stay alive)."""
-    from ctypes import byref
-
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (
-        fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-        fmi2CallbackLoggerTYPE, printLogMessage,
-    )
-    from fmpy.logging import addLoggerProxy
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(printLogMessage)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))
-    _KEEP_ALIVE.append(callbacks)
 
 
 @pytest.fixture(scope="module")
 def joint_torque_fmu(tmp_path_factory) -> Path:
-    yield ensure_fmu("cdrm8", "joint-torque", tmp_path_factory.mktemp("adaptive_fmu"))[0]
-    _restore_fmpy_print_logger()
+    return ensure_fmu("cdrm8", "joint-torque", tmp_path_factory.mktemp("adaptive_fmu"))[0]
 
 
 def _closed_loop(fmu, robot, gamma, payload=0.0, end=3.0, period_ns=1_000_000, duration=2.0):

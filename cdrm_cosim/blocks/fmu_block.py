@@ -13,6 +13,7 @@ import hashlib
 import re
 import shutil
 import tempfile
+import weakref
 from collections import OrderedDict
 from ctypes import byref
 from pathlib import Path
@@ -41,24 +42,46 @@ class FmuLoadError(ValueError):
     """The file is not a usable FMI 2.0 co-simulation FMU."""
 
 
-class LogCapture:
-    """fmi2 callbacks whose logger collects the FMU's messages (fmpy formats them)."""
+class _LogRouter:
+    """The process's one fmi2 logger. fmpy's native proxy (which formats the variadic
+    message) forwards to a single, process-wide target, so every FMU instance logs here and
+    the router hands each message to the captures listening for that instance."""
 
     def __init__(self) -> None:
         from fmpy import calloc, free
         from fmpy.logging import addLoggerProxy
 
-        self.messages: list[str] = []
-
-        def log(_env, _instance, _status, _category, message):
-            self.messages.append(message.decode(errors="replace"))
-
-        self._logger = fmi2CallbackLoggerTYPE(log)
+        self.captures: "weakref.WeakSet[LogCapture]" = weakref.WeakSet()
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
         self.callbacks = fmi2CallbackFunctions()
         self.callbacks.logger = self._logger
         self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self.callbacks))
+
+    def _log(self, _env, instance, _status, _category, message) -> None:
+        name = instance.decode(errors="replace") if instance else ""
+        text = message.decode(errors="replace")
+        for capture in list(self.captures):
+            if capture.instance is None or capture.instance == name:
+                capture.messages.append(text)
+
+
+_ROUTER: _LogRouter | None = None
+
+
+class LogCapture:
+    """The messages of one FMU instance (or of all, with ``instance=None``); pass
+    ``callbacks`` to fmi2Instantiate."""
+
+    def __init__(self, instance: str | None = None) -> None:
+        global _ROUTER
+        if _ROUTER is None:
+            _ROUTER = _LogRouter()
+        self.instance = instance
+        self.messages: list[str] = []
+        self.callbacks = _ROUTER.callbacks
+        _ROUTER.captures.add(self)
 
     def last(self, n: int = 3) -> str:
         """The last ``n`` messages on one line."""
@@ -126,7 +149,7 @@ class FmuBlock(Block):
                 raise FmuLoadError(f"{self.path}: no variable named {key!r}")
         self._slave: FMU2Slave | None = None
         self._unzip_dir: str | None = None
-        self._log = LogCapture()
+        self._log = LogCapture(name)
 
     # -- lifecycle ------------------------------------------------------------------------
     def setup(self) -> None:
