@@ -43,6 +43,14 @@ decays with rate Λ_m once s_m has (rate ≈ K_m/J_m). Discrete limit: with the 
 τ_m for one period dt, the velocity feedback −K_m θ̇_m is stable only for K_m·dt/J_m < 2
 (K_m < 0.04 N·m·s/rad at 4 kHz with J_m = 5e-6 kg·m²).
 
+Gains for cdrm8 (defaults Λ_m = 200 1/s, K_m = 0.01 N·m·s/rad; K_m·dt/J_m = 0.5 at 4 kHz),
+measured on the motor-cable FMU stepped at the loop's period: a torque-free +10 N tension step
+settles to ±0.3 N in ≈ 22 ms (≈ 4/Λ_m); holding home from the pretensioned start,
+|q| ≤ 1.8e-3 rad, tensions within 2.2 % of t_d after 0.5 s; open loop along a 2.5-s quintic
+(t_d from inverse dynamics + allocator at 1 kHz) joint error RMS 6e-5 rad, tension error RMS
+0.1 N. Λ_m = 400, K_m = 0.02 tracks ≈ 4× tighter but saturates τ_m at start-up; K_m ≥ 0.045
+is unstable at 4 kHz. At 1 kHz use K_m ≤ 0.005 (K_m·dt/J_m ≤ 1).
+
 Parameters: ``Lambda_m`` (1/s) and ``K_m`` (N·m·s/rad) lists of 1 (broadcast) or c entries;
 ``motor_inertia_estimate`` Ĵ_m / ``motor_damping_estimate`` B̂_m default to the robot file's
 ``drive.motor_inertia`` / ``drive.motor_damping``.
