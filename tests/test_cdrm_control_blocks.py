@@ -212,24 +212,9 @@ class _Hold(Block):
         self.outputs[name][:] = value
 
 
-_KEEP_ALIVE = []
-
-
 @pytest.fixture(scope="module")
 def motor_cable_fmu(tmp_path_factory):
-    yield ensure_fmu("cdrm8", "motor-cable", tmp_path_factory.mktemp("fmus"))[0]
-    # FmuBlock's LogCapture points fmpy's single native logger proxy at its own Python callback;
-    # once the block is gone that callback is freed and the next FMU using fmpy's default
-    # callbacks segfaults when it logs (seen in test_cdrm_plants). Point it back at fmpy's printer.
-    from ctypes import byref
-
-    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
-    from fmpy.logging import addLoggerProxy
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(printLogMessage)
-    addLoggerProxy(byref(callbacks))
-    _KEEP_ALIVE.append(callbacks)
+    return ensure_fmu("cdrm8", "motor-cable", tmp_path_factory.mktemp("fmus"))[0]
 
 
 def _closed_loop(fmu, t_d, end_s, events=(), **params):
