@@ -27,6 +27,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    printLogMessage,
 )
 
 from cdrm_cosim.blocks.base import Block, Port
@@ -59,12 +60,16 @@ class _LogRouter:
         self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(self.callbacks))
 
-    def _log(self, _env, instance, _status, _category, message) -> None:
+    def _log(self, env, instance, status, category, message) -> None:
         name = instance.decode(errors="replace") if instance else ""
         text = message.decode(errors="replace")
+        claimed = False
         for capture in list(self.captures):
             if capture.instance is None or capture.instance == name:
                 capture.messages.append(text)
+                claimed = True
+        if not claimed:  # an FMU nobody listens to (e.g. a plain fmpy FMU2Slave): print, as fmpy does
+            printLogMessage(env, instance, status, category, message)
 
 
 _ROUTER: _LogRouter | None = None
