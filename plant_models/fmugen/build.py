@@ -19,7 +19,7 @@ from .definition import PlantDefinition
 from .model_description import GUID_PLACEHOLDER, Layout, model_description_xml
 
 #: Bumped whenever generated code changes meaning; part of the content hash.
-GENERATOR_VERSION = "0.1.0"
+GENERATOR_VERSION = "0.2.0"
 HASH_RESOURCE = "resources/content_hash.txt"
 CFLAGS = ("-O2", "-fPIC", "-shared", "-std=c99", "-fvisibility=hidden")
 

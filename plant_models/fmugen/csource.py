@@ -11,6 +11,7 @@ from __future__ import annotations
 from importlib import resources
 
 from .definition import PlantDefinition
+from .integrators import ros34pw2_c
 from .model_description import GUID_PLACEHOLDER, Layout
 
 MAGIC_PLACEHOLDER = "@@FMUGEN_MAGIC@@"
@@ -70,6 +71,7 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
         w.add(f"#define FMUGEN_N{k.upper()} {n[k]}")
     w.add(f"#define FMUGEN_NVR {len(lay.scalars)}")
     w.add(f"#define FMUGEN_P_INTERNAL_STEP {lay.internal_step_offset}")
+    w.add(f"#define FMUGEN_NW {max(1, defn.workspace_size)} /* doubles of plant workspace w */")
     w.add("")
     w.add("/* ---- accessor macros (0-based element index for arrays) ---- */")
     for b in lay.blocks:
@@ -117,11 +119,27 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
     w.add("    {")
     w.snippet("derivatives_c", defn.derivatives_c)
     w.add("    }\n    return 0;\n}\n")
-    w.add("static int plant_outputs(double t, const double *p, const double *u, const double *x, double *y, double *l, char *msg)\n{")
-    w.add(f"    {unused} (void)y; (void)l;")
+    w.add("static int plant_outputs(double t, const double *p, const double *u, const double *x, double *y, double *l, "
+          "double *w, char *msg)\n{")
+    w.add(f"    {unused} (void)y; (void)l; (void)w;")
     w.add("    {")
     w.snippet("outputs_c", defn.outputs_c)
     w.add("    }\n    return 0;\n}\n")
+    if defn.integrator == "ros34pw2":
+        w.add("/* ---- Rosenbrock-W integrator: coefficients, Jacobian preparation and solve ---- */")
+        w.add("#define FMUGEN_ROSW 1")
+        w.add(ros34pw2_c())
+        w.add("static int plant_jacobian(double t, const double *p, const double *u, const double *x, double hg, "
+              "double *dx, double *w, char *msg)\n{")
+        w.add(f"    {unused} (void)hg; (void)dx; (void)w;")
+        w.add("    {")
+        w.snippet("jacobian_c", defn.jacobian_c)
+        w.add("    }\n    return 0;\n}\n")
+        w.add("static int plant_solve(const double *p, const double *w, double *v, char *msg)\n{")
+        w.add("    (void)p; (void)w; (void)v; (void)msg;")
+        w.add("    {")
+        w.snippet("solve_c", defn.solve_c)
+        w.add("    }\n    return 0;\n}\n")
     w.add("#endif /* FMUGEN_PLANT_H */")
     return w.text()
 

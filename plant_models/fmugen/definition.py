@@ -27,8 +27,11 @@ _C_KEYWORDS = {
     "switch", "typedef", "union", "unsigned", "void", "volatile", "while",
 }
 
-#: Name of the FMU parameter holding the maximum RK4 substep length (s).
+#: Name of the FMU parameter holding the maximum integrator substep length (s).
 INTERNAL_STEP_NAME = "internal_step"
+
+#: Fixed-step integrators of ``fmi2DoStep`` (see :mod:`plant_models.fmugen.integrators`).
+INTEGRATORS = ("rk4", "ros34pw2")
 
 _ALLOWED = {
     "parameter": {"fixed", "tunable"},
@@ -168,7 +171,7 @@ class PlantDefinition:
         name: model name = FMI modelIdentifier = shared library name (C identifier).
         description: free text for modelDescription.xml.
         variables: parameters, inputs, outputs and locals.
-        states: continuous states integrated by the FMU's fixed-step RK4.
+        states: continuous states integrated by the FMU's fixed-step integrator.
         derivatives_c: body of ``int plant_derivatives(...)``; must assign
             every ``DX_*``.  Required.
         outputs_c: body of ``int plant_outputs(...)``; must assign every
@@ -178,7 +181,29 @@ class PlantDefinition:
         helpers_c: C code (functions, constants, ``#include``s) placed before
             the three functions above.  Optional.
         internal_step: default of the ``internal_step`` FMU parameter (s),
-            the maximum RK4 substep length.
+            the maximum integrator substep length.
+        integrator: ``"rk4"`` (classical explicit Runge-Kutta, default) or
+            ``"ros34pw2"`` (linearly implicit Rosenbrock-W method of order 3,
+            L-stable, for stiff plants; needs ``jacobian_c`` and ``solve_c``).
+        jacobian_c: ``ros34pw2`` only: body of ``int plant_jacobian(double t,
+            const double *p, const double *u, const double *x, double hg,
+            double *dx, double *w, char *msg)``, called once per substep at its
+            start.  It must assign every ``DX_*`` exactly as ``derivatives_c``
+            would (it is the first stage's evaluation, so work can be shared),
+            and prepare the workspace ``w`` so that ``solve_c`` can apply
+            ``(I - hg*J)^-1`` for some approximation ``J`` of the state Jacobian
+            ``df/dx`` at ``x`` (any ``J`` keeps the method's order 3; ``J``
+            should capture the stiff part, e.g. only a velocity block).
+        solve_c: ``ros34pw2`` only: body of ``int plant_solve(const double *p,
+            const double *w, double *v, char *msg)``: overwrite the state-sized
+            vector ``v`` with ``(I - hg*J)^-1 v``.
+        workspace_size: number of doubles of the per-instance workspace ``w``
+            seen by ``outputs_c``, ``jacobian_c`` and ``solve_c`` (zeroed at
+            instantiation).  It is *not* part of the FMU state (not copied by
+            fmi2GetFMUstate / serialisation), so it may only hold scratch data or
+            caches whose use never changes a result, e.g. state-only terms that
+            ``outputs_c`` computed at the end of a step, keyed by ``x`` and ``p``,
+            for the next step's ``jacobian_c``.
         default_step: default communication step (s) for DefaultExperiment.
         stop_time: DefaultExperiment stopTime (s).
         author: modelDescription author attribute.
@@ -193,6 +218,10 @@ class PlantDefinition:
     initialize_c: str = ""
     helpers_c: str = ""
     internal_step: float = 1e-4
+    integrator: str = "rk4"
+    jacobian_c: str = ""
+    solve_c: str = ""
+    workspace_size: int = 0
     default_step: float = 1e-3
     stop_time: float = 1.0
     author: str = ""
@@ -205,6 +234,15 @@ class PlantDefinition:
             raise DefinitionError("internal_step must be a positive finite number")
         if not self.states:
             raise DefinitionError(f"{self.name}: at least one state is required")
+        if self.integrator not in INTEGRATORS:
+            raise DefinitionError(f"{self.name}: integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        if self.integrator == "ros34pw2":
+            if not (self.jacobian_c.strip() and self.solve_c.strip()):
+                raise DefinitionError(f"{self.name}: integrator 'ros34pw2' needs jacobian_c and solve_c")
+        elif self.jacobian_c.strip() or self.solve_c.strip():
+            raise DefinitionError(f"{self.name}: jacobian_c/solve_c only apply to integrator 'ros34pw2'")
+        if not isinstance(self.workspace_size, int) or self.workspace_size < 0:
+            raise DefinitionError(f"{self.name}: workspace_size must be an int >= 0")
         if not self.derivatives_c.strip():
             raise DefinitionError(f"{self.name}: derivatives_c is required")
         names = [v.name for v in self.variables] + [s.name for s in self.states]
@@ -245,4 +283,5 @@ __all__ = [
     "PlantDefinition",
     "DefinitionError",
     "INTERNAL_STEP_NAME",
+    "INTEGRATORS",
 ]

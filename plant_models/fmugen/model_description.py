@@ -66,7 +66,8 @@ class Layout:
             "tunable",
             unit="s",
             start=defn.internal_step,
-            description="Maximum RK4 substep length; each doStep uses ceil(H/internal_step) equal substeps",
+            description=(f"Maximum {defn.integrator.upper()} substep length; each doStep uses ceil(H/internal_step) "
+                         "equal substeps"),
         )
         self._add(step, "p", "parameter", "tunable", step.start)
         self.internal_step_offset = self.counts["p"] - 1

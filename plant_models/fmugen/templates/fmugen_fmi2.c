@@ -5,9 +5,11 @@
  * plant_initialize / plant_derivatives / plant_outputs) comes from the
  * generated header fmugen_plant.h.  This file is plant-independent.
  *
- * Integration: fixed-step classical RK4; each fmi2DoStep of length H uses
- * n = ceil(H / internal_step) equal substeps h = H / n, inputs held constant.
- * After every substep all states are checked for NaN/Inf.
+ * Integration: fixed-step classical RK4 or, when the plant header defines
+ * FMUGEN_ROSW, the Rosenbrock-W method ROS34PW2 (plant_jacobian/plant_solve
+ * from the header); each fmi2DoStep of length H uses n = ceil(H / internal_step)
+ * equal substeps h = H / n, inputs held constant.  After every substep all
+ * states are checked for NaN/Inf.
  *
  * Single compilation unit: build with
  *   gcc -O2 -fPIC -shared -I. fmugen_fmi2.c -o <model>.so -lm
@@ -64,6 +66,10 @@ typedef struct {
     double k1[FMUGEN_ARR(FMUGEN_NX)], k2[FMUGEN_ARR(FMUGEN_NX)];
     double k3[FMUGEN_ARR(FMUGEN_NX)], k4[FMUGEN_ARR(FMUGEN_NX)];
     double xt[FMUGEN_ARR(FMUGEN_NX)];
+#ifdef FMUGEN_ROSW
+    double rw_u[FMUGEN_ROSW_STAGES][FMUGEN_ARR(FMUGEN_NX)]; /* transformed stage increments */
+#endif
+    double w[FMUGEN_NW]; /* plant workspace: scratch/cache, zeroed at instantiation, not FMU state */
     char msg[FMUGEN_MSG_LEN];
 } fmugen_comp_t;
 
@@ -153,7 +159,7 @@ static fmi2Status fmugen_initialize_states(fmugen_comp_t *c, const char *fn)
 static fmi2Status fmugen_outputs(fmugen_comp_t *c, const char *fn)
 {
     c->msg[0] = '\0';
-    if (plant_outputs(c->d.time, c->d.p, c->d.u, c->d.x, c->d.y, c->d.l, c->msg) != 0) {
+    if (plant_outputs(c->d.time, c->d.p, c->d.u, c->d.x, c->d.y, c->d.l, c->w, c->msg) != 0) {
         return fmugen_fail(c, fn, c->msg[0] ? c->msg : "outputs_c signalled an error", c->d.time);
     }
     c->d.dirty = 0;
@@ -496,7 +502,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     static const char *fn = "fmi2DoStep";
     fmugen_comp_t *c = (fmugen_comp_t *)comp;
     const double t0 = currentCommunicationPoint, H = communicationStepSize;
-    double hmax, h, nd;
+    double hmax, h, nd, err_t = t0;
     long n, k;
     int i, bad = 0;
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -522,6 +528,46 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     for (k = 0; k < n; ++k) {
         const double t = t0 + (double)k * h;
         double *x = c->d.x;
+#ifdef FMUGEN_ROSW
+        /* ROS34PW2 in transformed variables: (I - h g J) U_s = h g (f(x + sum A U) + sum C U / h) */
+        const double hg = h * fmugen_rw_gamma;
+        int s, j;
+        c->msg[0] = '\0';
+        if (plant_jacobian(t, c->d.p, c->d.u, x, hg, c->k1, c->w, c->msg)) {
+            err_t = t;
+            goto jacobian_error;
+        }
+        for (s = 0; s < FMUGEN_ROSW_STAGES; ++s) {
+            double *U = c->rw_u[s];
+            if (s > 0) {
+                for (i = 0; i < FMUGEN_NX; ++i) {
+                    double v = x[i];
+                    for (j = 0; j < s; ++j) v += fmugen_rw_a[4 * s + j] * c->rw_u[j][i];
+                    c->xt[i] = v;
+                }
+                if (fmugen_deriv(c, t + fmugen_rw_alpha[s] * h, c->xt, c->k1)) {
+                    err_t = t + fmugen_rw_alpha[s] * h;
+                    goto deriv_error;
+                }
+            }
+            for (i = 0; i < FMUGEN_NX; ++i) {
+                double v = 0.0;
+                for (j = 0; j < s; ++j) v += fmugen_rw_c[4 * s + j] * c->rw_u[j][i];
+                U[i] = hg * (c->k1[i] + v / h);
+            }
+            c->msg[0] = '\0';
+            if (plant_solve(c->d.p, c->w, U, c->msg)) {
+                err_t = t;
+                goto solve_error;
+            }
+        }
+        for (i = 0; i < FMUGEN_NX; ++i) {
+            double v = x[i];
+            for (s = 0; s < FMUGEN_ROSW_STAGES; ++s) v += fmugen_rw_m[s] * c->rw_u[s][i];
+            c->xt[i] = v;
+        }
+#else
+        err_t = t;
         if (fmugen_deriv(c, t, x, c->k1)) goto deriv_error;
         for (i = 0; i < FMUGEN_NX; ++i) c->xt[i] = x[i] + 0.5 * h * c->k1[i];
         if (fmugen_deriv(c, t + 0.5 * h, c->xt, c->k2)) goto deriv_error;
@@ -531,6 +577,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         if (fmugen_deriv(c, t + h, c->xt, c->k4)) goto deriv_error;
         for (i = 0; i < FMUGEN_NX; ++i)
             c->xt[i] = x[i] + (h / 6.0) * (c->k1[i] + 2.0 * c->k2[i] + 2.0 * c->k3[i] + c->k4[i]);
+#endif
         if (!fmugen_all_finite(c->xt, FMUGEN_NX, &bad)) {
             char what[FMUGEN_MSG_LEN];
             c->d.time = t;
@@ -539,13 +586,21 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
             return fmugen_fail(c, fn, what, t + h);
         }
         memcpy(x, c->xt, sizeof(double) * FMUGEN_NX);
-        continue;
-    deriv_error:
-        c->d.time = t;
-        return fmugen_fail(c, fn, c->msg[0] ? c->msg : "derivatives_c signalled an error", t);
     }
     c->d.time = t0 + H;
     return fmugen_outputs(c, fn);
+
+deriv_error:
+    c->d.time = t0 + (double)k * h; /* start of the failed substep */
+    return fmugen_fail(c, fn, c->msg[0] ? c->msg : "derivatives_c signalled an error", err_t);
+#ifdef FMUGEN_ROSW
+jacobian_error:
+    c->d.time = t0 + (double)k * h;
+    return fmugen_fail(c, fn, c->msg[0] ? c->msg : "jacobian_c signalled an error", err_t);
+solve_error:
+    c->d.time = t0 + (double)k * h;
+    return fmugen_fail(c, fn, c->msg[0] ? c->msg : "solve_c signalled an error", err_t);
+#endif
 }
 
 fmi2Status fmi2CancelStep(fmi2Component comp)
