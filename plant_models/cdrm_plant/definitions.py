@@ -17,13 +17,17 @@ import textwrap
 
 from plant_models.fmugen import PlantDefinition, State, Variable
 
-from .physics_c import helpers_c
+from .physics_c import helpers_c, workspace_size
 
 LEVELS = ("joint-torque", "ideal-cable", "motor-cable", "split")
 
-#: Default RK4 substep (s) per FMU kind. See ``internal_step_note``.
-INTERNAL_STEP = {"joint-torque": 5e-4, "ideal-cable": 5e-4, "motor-cable": 5e-4,
-                 "split-arm": 5e-4, "split-drive": 1.0e-3}
+#: Default integrator substep (s) per FMU kind. See ``internal_step_note``.
+INTERNAL_STEP = {"joint-torque": 5e-4, "ideal-cable": 1e-3, "motor-cable": 1e-3,
+                 "split-arm": 1e-3, "split-drive": 1.0e-3}
+
+#: Integrator per FMU kind: the cable levels are stiff (hole friction in its slip band).
+INTEGRATOR = {"joint-torque": "rk4", "ideal-cable": "ros34pw2", "motor-cable": "ros34pw2",
+              "split-arm": "ros34pw2", "split-drive": "rk4"}
 
 
 def model_name(robot_name: str, kind: str) -> str:
@@ -119,37 +123,69 @@ _DYNAMICS = """\
 {
     int bad = 0;
     if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
-    if (cd_forward_dynamics(p, cq, sq, X_joint_velocity_PTR, tau, QDD, &bad))
+    if (cd_qdd(p, st, X_joint_velocity_PTR, tau, QDD, &bad))
         PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
 }
 """
 
+# Rosenbrock-W preparation (jacobian_c): the derivative at x as in derivatives_c plus the
+# factorisation of M - hg*(dtau/dqd - F_v) (see physics_c, cd_rw_prepare)
+_DYNAMICS_JAC = """\
+{
+    int bad = 0;
+    if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
+    if (cd_qdd(p, st, X_joint_velocity_PTR, tau, DX_joint_velocity_PTR, &bad))
+        PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
+    if (cd_rw_prepare(p, st->M, A, hg, w))
+        PLANT_ERROR("Rosenbrock-W matrix M - h*gamma*dtau/dqd is singular");
+}
+"""
+
+_SOLVE = """\
+double *x = v; /* the X_ macros address the state-sized vector v */
+cd_rw_solve(w, X_joint_velocity_PTR);
+"""
+
 _GEOMETRY_OUT = """\
 for (int i = 0; i < ND; ++i) { Y_q(i) = X_joint_angle(i); Y_qd(i) = X_joint_velocity(i); }
-for (int c = 0; c < NC; ++c) { Y_cable_length(c) = cg.L[c]; Y_cable_velocity(c) = cg.Ld[c]; }
+for (int c = 0; c < NC; ++c) { Y_cable_length(c) = cg->L[c]; Y_cable_velocity(c) = cg->Ld[c]; }
 cd_tip_position(p, cq, sq, Y_tip_position_PTR);
 """
 
 
 def internal_step_note(kind: str, step: float) -> str:
     if kind in ("motor-cable", "split-arm", "ideal-cable"):
-        why = ("RK4 is stable for h*|lambda| < 2.78: the stiffest elastic-cable mode of cdrm8 is ~380 rad/s, "
-               "but the stiffest dynamics are the hole friction inside its slip band |dL/dt| < v_s, an effective "
-               "damping with eigenvalues down to about -4600 1/s when holding the reference end pose "
-               "(tensions up to 140 N); h = 5e-4 s keeps h*|lambda| <= 2.3")
+        why = ("Rosenbrock-W ROS34PW2 (order 3, L-stable) with the Jacobian d(qdd)/d(qd) of hole friction, cable "
+               "damping and joint friction: the hole friction inside its slip band |dL/dt| < v_s is a stiff damping "
+               "(eigenvalues to about -4600 1/s at the reference end pose) that limits explicit RK4 to 5e-4 s; the "
+               "elastic-cable modes (<= ~380 rad/s) are resolved at 1e-3 s")
     elif kind == "split-drive":
-        why = "the drive alone is first order in velocity (pole -B_m/J_m = -20 1/s)"
+        why = "RK4; the drive alone is first order in velocity (pole -B_m/J_m = -20 1/s)"
     else:
-        why = "rigid body chain only; RK4 energy error over 2 s of free swing below 1e-6"
-    return f"internal RK4 step {step:g} s ({why})"
+        why = "RK4; rigid body chain only; energy error over 2 s of free swing below 1e-6"
+    return f"internal step {step:g} s ({why})"
 
 
-def _definition(name, description, kind, variables, states, initialize_c, derivatives_c, outputs_c, n) -> PlantDefinition:
+def _definition(name, description, kind, variables, states, initialize_c, derivatives_c, outputs_c, n,
+                jacobian_c: str = "") -> PlantDefinition:
     step = INTERNAL_STEP[kind]
+    integrator = INTEGRATOR[kind]
+    nws = 0
     if kind != "split-drive":
-        trig = "double cq[ND], sq[ND];\ncd_trig(X_joint_angle_PTR, cq, sq);\n"
-        derivatives_c = trig + textwrap.dedent(derivatives_c)
-        outputs_c = trig + textwrap.dedent(outputs_c)
+        # state-only terms (trig, cable geometry, M, bias): computed per stage in derivatives_c;
+        # outputs_c and jacobian_c share them through the workspace cache (physics_c)
+        ptrs = "const double *cq = st->cq, *sq = st->sq;\nconst cd_cables_t *cg = &st->cg;\n(void)cg;\n"
+        cables = int(kind != "joint-torque")  # joint-torque derivatives need no cable geometry
+        local = (f"cd_terms_t st_;\ncd_terms(p, X_joint_angle_PTR, X_joint_velocity_PTR, &st_, {cables});\n"
+                 "const cd_terms_t *st = &st_;\n" + ptrs)
+        cached = "const cd_terms_t *st = cd_terms_cached(p, x, X_joint_angle_PTR, X_joint_velocity_PTR, w);\n" + ptrs
+        derivatives_c = local + textwrap.dedent(derivatives_c)
+        outputs_c = cached + textwrap.dedent(outputs_c)
+        if jacobian_c:
+            jacobian_c = cached + textwrap.dedent(jacobian_c)
+        n_p = sum(v.size for v in variables if v.causality == "parameter") + 1  # + internal_step
+        nws = workspace_size(n, n_p, sum(s.size for s in states))
+    rosw = integrator == "ros34pw2"
     return PlantDefinition(
         name=name,
         description=f"{description}; {internal_step_note(kind, step)}",
@@ -160,6 +196,10 @@ def _definition(name, description, kind, variables, states, initialize_c, deriva
         derivatives_c=textwrap.dedent(derivatives_c),
         outputs_c=textwrap.dedent(outputs_c),
         internal_step=step,
+        integrator=integrator,
+        jacobian_c=jacobian_c if rosw else "",
+        solve_c=_SOLVE if rosw else "",
+        workspace_size=nws,
         default_step=1e-3,
         stop_time=1.0,
         author="cdrm-cosim plant_models.cdrm_plant",
@@ -173,8 +213,8 @@ def joint_torque(params) -> PlantDefinition:
     ] + _arm_outputs(n, True, False)
     deriv = "double tau[ND];\nfor (int i = 0; i < ND; ++i) { tau[i] = U_tau(i); DX_joint_angle(i) = X_joint_velocity(i); }\n"
     deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
-    out = "double tau[ND];\ncd_cables_t cg;\nfor (int i = 0; i < ND; ++i) tau[i] = U_tau(i);\n"
-    out += "cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);\n" + _GEOMETRY_OUT
+    out = "double tau[ND];\nfor (int i = 0; i < ND; ++i) tau[i] = U_tau(i);\n"
+    out += _GEOMETRY_OUT
     out += "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = 0.0;\n"
     out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "joint-torque"),
@@ -186,7 +226,15 @@ def joint_torque(params) -> PlantDefinition:
 _TENSION_FORCES = """\
 double tau[ND];
 for (int i = 0; i < ND; ++i) tau[i] = 0.0;
-cd_cable_forces(p, &cg, t, tau);
+cd_cable_forces(p, cg, t, tau);
+"""
+
+# jacobian_c variant: also A = dtau/dqd; needs dtdv[c] = dt_c/dLd_c (declared by the level)
+_TENSION_FORCES_JAC = """\
+double tau[ND], A[ND * ND];
+for (int i = 0; i < ND; ++i) tau[i] = 0.0;
+for (int e = 0; e < ND * ND; ++e) A[e] = 0.0;
+cd_cable_forces_jac(p, cg, t, dtdv, tau, A);
 """
 
 
@@ -197,23 +245,25 @@ def ideal_cable(params) -> PlantDefinition:
                  "Drum-side cable tensions (rigid cables; negative values are applied as 0)", size=3 * n),
     ] + _arm_outputs(n, True, True))
     common = """\
-    cd_cables_t cg;
     double t[NC];
     for (int c = 0; c < NC; ++c) {
         if (!isfinite(U_tension(c))) PLANT_ERROR("tension[%d] is not finite", c + 1);
         t[c] = U_tension(c) > 0.0 ? U_tension(c) : 0.0;
     }
-    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     """
-    common = textwrap.dedent(common) + _TENSION_FORCES
+    pre = textwrap.dedent(common)
+    common = pre + _TENSION_FORCES
     deriv = common + "for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);\n"
+    jac = (pre + "double dtdv[NC];\nfor (int c = 0; c < NC; ++c) dtdv[c] = 0.0; /* tensions are inputs */\n"
+           + _TENSION_FORCES_JAC + "for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);\n"
+           + _DYNAMICS_JAC)
     deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
     out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "ideal-cable"),
                        f"{params.robot.name} CDRM, ideal-cable level: inputs drum-side tensions, rigid cables, "
                        "capstan hole friction, cable forces by virtual work on the segment lengths",
-                       "ideal-cable", variables, _joint_states(n), _INIT_JOINTS, deriv, out, n)
+                       "ideal-cable", variables, _joint_states(n), _INIT_JOINTS, deriv, out, n, jac)
 
 
 _INIT_FREE_LENGTH = """\
@@ -258,17 +308,32 @@ if (!(P_drum_radius > 0.0 && P_gear_ratio > 0.0)) PLANT_ERROR("drum_radius and g
 if (!(P_motor_inertia > 0.0)) PLANT_ERROR("motor_inertia must be > 0 (got %g)", P_motor_inertia);
 """ + _INIT_FREE_LENGTH
     common = """\
-    cd_cables_t cg;
     double t[NC];
     const double kt = P_drum_radius / P_gear_ratio;
-    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     for (int c = 0; c < NC; ++c) {
         const double lam = X_cable_free_length0(c) - kt * X_motor_angle_state(c);
         if (!(lam > 0.0)) PLANT_ERROR("cable %d: free length %g m <= 0 (wound in beyond its length)", c + 1, lam);
-        t[c] = cd_elastic_tension(p, cg.L[c], cg.Ld[c], lam, -kt * X_motor_velocity_state(c));
+        t[c] = cd_elastic_tension(p, cg->L[c], cg->Ld[c], lam, -kt * X_motor_velocity_state(c));
     }
     """
-    common = textwrap.dedent(common) + _TENSION_FORCES
+    pre = textwrap.dedent(common)
+    common = pre + _TENSION_FORCES
+    motor_dx = """\
+for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
+for (int c = 0; c < NC; ++c) {
+    double tm = U_motor_torque(c);
+    if (!isfinite(tm)) PLANT_ERROR("motor_torque[%d] is not finite", c + 1);
+    if (tm > P_motor_torque_max) tm = P_motor_torque_max;
+    if (tm < -P_motor_torque_max) tm = -P_motor_torque_max;
+    DX_motor_angle_state(c) = X_motor_velocity_state(c);
+    DX_motor_velocity_state(c) = (tm - P_motor_damping * X_motor_velocity_state(c) - kt * t[c]) / P_motor_inertia;
+    DX_cable_free_length0(c) = 0.0;
+}
+"""
+    jac = (pre.replace("double t[NC];", "double t[NC], dtdv[NC];").replace(
+        "X_motor_velocity_state(c));\n", "X_motor_velocity_state(c));\n    dtdv[c] = cd_elastic_dtdv(p, lam, t[c]);\n")
+        + _TENSION_FORCES_JAC + motor_dx + _DYNAMICS_JAC)
+    assert "dtdv[c] = cd_elastic_dtdv" in jac
     deriv = common + """\
 for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
 for (int c = 0; c < NC; ++c) {
@@ -294,7 +359,7 @@ for (int c = 0; c < NC; ++c) {
                        f"{params.robot.name} CDRM, motor-cable level: inputs motor torques; motors, drums, elastic "
                        "unilateral cables (K = EA/lambda, D = damping_time*K, lambda = lambda0 - (r_d/n) theta_m), "
                        "pretension t_min at q0, capstan hole friction",
-                       "motor-cable", variables, states, init, deriv, out, n)
+                       "motor-cable", variables, states, init, deriv, out, n, jac)
 
 
 def split_drive(params) -> PlantDefinition:
@@ -354,28 +419,31 @@ def split_arm(params) -> PlantDefinition:
     states = _joint_states(n) + [_free_length_state(n)]
     init = _INIT_JOINTS + _INIT_FREE_LENGTH
     common = """\
-    cd_cables_t cg;
     double t[NC];
-    cd_cable_geometry(p, cq, sq, X_joint_velocity_PTR, &cg);
     for (int c = 0; c < NC; ++c) {
         const double lam = X_cable_free_length0(c) + U_cable_payout(c);
         if (!isfinite(lam) || !isfinite(U_cable_payout_velocity(c))) PLANT_ERROR("payout of cable %d is not finite", c + 1);
         if (!(lam > 0.0)) PLANT_ERROR("cable %d: free length %g m <= 0 (wound in beyond its length)", c + 1, lam);
-        t[c] = cd_elastic_tension(p, cg.L[c], cg.Ld[c], lam, U_cable_payout_velocity(c));
+        t[c] = cd_elastic_tension(p, cg->L[c], cg->Ld[c], lam, U_cable_payout_velocity(c));
     }
     """
-    common = textwrap.dedent(common) + _TENSION_FORCES
-    deriv = common + """\
+    pre = textwrap.dedent(common)
+    common = pre + _TENSION_FORCES
+    arm_dx = """\
 for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
 for (int c = 0; c < NC; ++c) DX_cable_free_length0(c) = 0.0;
-#define QDD DX_joint_velocity_PTR
-""" + _DYNAMICS + "#undef QDD\n"
+"""
+    jac = (pre.replace("double t[NC];", "double t[NC], dtdv[NC];").replace(
+        "U_cable_payout_velocity(c));\n", "U_cable_payout_velocity(c));\n    dtdv[c] = cd_elastic_dtdv(p, lam, t[c]);\n")
+        + _TENSION_FORCES_JAC + arm_dx + _DYNAMICS_JAC)
+    assert "dtdv[c] = cd_elastic_dtdv" in jac
+    deriv = common + arm_dx + "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
     out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "split-arm"),
                        f"{params.robot.name} CDRM split level, arm: manipulator + elastic unilateral cables driven "
                        "by payout position/velocity inputs, pretension t_min at q0, capstan hole friction",
-                       "split-arm", variables, states, init, deriv, out, n)
+                       "split-arm", variables, states, init, deriv, out, n, jac)
 
 
 def plant_definitions(params, level: str) -> list[PlantDefinition]:

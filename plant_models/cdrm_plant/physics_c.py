@@ -105,33 +105,76 @@ static void cd_cable_geometry(const double *p, const double *cq, const double *s
 }
 
 #ifdef P_hole_coefficient
-static double cd_acos(double c) { return acos(c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c)); }
+/* bend angle from its cosine: for c >= 0.95 (angles <= 0.318 rad) acos(c) = 2 asin(x),
+   x^2 = (1 - c)/2 <= 0.025 (exact for c in [0.5, 1]), by the asin Taylor series through x^21
+   (truncation < 1e-19 relative); libm otherwise */
+static const double cd_asin_coef[11] = @ASIN_COEF@;
+static double cd_acos(double c)
+{
+    if (c >= 0.95) {
+        if (c >= 1.0) return 0.0;
+        const double x2 = 0.5 * (1.0 - c);
+        double s = cd_asin_coef[10];
+        for (int n = 9; n >= 0; --n) s = s * x2 + cd_asin_coef[n];
+        return 2.0 * sqrt(x2) * s;
+    }
+    return acos(c < -1.0 ? -1.0 : c);
+}
 
 /* tau += -sum over crossings of t_segment * d(crossing length)/dq  (virtual work);
-   t: drum-side tensions (N, >= 0).  Capstan factor exp(mu*beta*sat(Ld/vs)) per hole. */
-static void cd_cable_forces(const double *p, const cd_cables_t *cg, const double *t, double *tau)
+   t: drum-side tensions (N, >= 0).  Capstan factor exp(mu*beta*sat(Ld/vs)) per hole.
+   With A != NULL also A += d(tau)/d(qd) (row-major ND x ND) for the Rosenbrock-W
+   Jacobian: through sat(Ld/vs) inside the slip band and through dtdv[c] = dt_c/dLd_c. */
+static void cd_cable_forces_jac(const double *p, const cd_cables_t *cg, const double *t, const double *dtdv,
+                                double *tau, double *A)
 {
     const double mu = P_hole_coefficient, vs = P_hole_slip_speed;
     for (int c = 0; c < NC; ++c) {
         const int k = c / 3;
         const double t0 = t[c];
-        if (t0 == 0.0) continue;
+        const double dv = dtdv ? dtdv[c] : 0.0;
+        if (t0 == 0.0 && dv == 0.0) continue;
         double s = vs > 0.0 ? cg->Ld[c] / vs : (cg->Ld[c] > 0.0 ? 1.0 : (cg->Ld[c] < 0.0 ? -1.0 : 0.0));
-        if (s > 1.0) s = 1.0;
-        if (s < -1.0) s = -1.0;
+        double dsdv = vs > 0.0 ? 1.0 / vs : 0.0; /* d sat / d Ld inside the band */
+        if (s >= 1.0) { s = 1.0; dsdv = 0.0; }
+        if (s <= -1.0) { s = -1.0; dsdv = 0.0; }
         const double e = mu * s;
-        double bend = 0.0;
+        const int need_bend = e != 0.0 || (A != NULL && mu != 0.0 && dsdv != 0.0);
+        double bend = 0.0, wv[ND];
         for (int i = 0; i <= k; ++i) {
-            double ts = t0;
-            if (e != 0.0) {
+            double ef = 1.0;
+            if (need_bend) {
                 bend += cd_acos(cg->cdist[c][i]);
-                ts = t0 * exp(e * bend);
-                bend += cd_acos(cg->cprox[c][i]);
+                if (e != 0.0) ef = exp(e * bend);
             }
+            const double ts = t0 * ef;
             tau[2 * i] -= ts * cg->ga[c][i];
             tau[2 * i + 1] -= ts * cg->gb[c][i];
+            if (A != NULL) { /* d(ts)/d(Ld) = ef * (t0 mu bend dsdv + dt0/dLd) */
+                const double dts = ef * (t0 * mu * bend * dsdv + dv);
+                wv[2 * i] = dts * cg->ga[c][i];
+                wv[2 * i + 1] = dts * cg->gb[c][i];
+            }
+            if (need_bend) bend += cd_acos(cg->cprox[c][i]);
+        }
+        if (A != NULL) { /* A -= w G^T with G = dLd/dqd = (ga_0, gb_0, ..., ga_k, gb_k, 0...) */
+            const int nk = 2 * k + 2;
+            for (int r = 0; r < nk; ++r) {
+                const double wr = wv[r];
+                if (wr == 0.0) continue;
+                double *Ar = A + r * ND;
+                for (int i = 0; i <= k; ++i) {
+                    Ar[2 * i] -= wr * cg->ga[c][i];
+                    Ar[2 * i + 1] -= wr * cg->gb[c][i];
+                }
+            }
         }
     }
+}
+
+static void cd_cable_forces(const double *p, const cd_cables_t *cg, const double *t, double *tau)
+{
+    cd_cable_forces_jac(p, cg, t, NULL, tau, NULL);
 }
 #endif /* P_hole_coefficient */
 
@@ -267,17 +310,31 @@ static void cd_mass_matrix(const cd_chain_t *ch, double *M)
     }
 }
 
-/* qdd = M^-1 (tau - bias - F_v qd); tau holds the applied (joint or cable) torques.
-   Returns 0 on success, 1 if M is not positive definite (pivot index in *bad). */
-static int cd_forward_dynamics(const double *p, const double *cq, const double *sq, const double *qd,
-                               const double *tau, double *qdd, int *bad)
+/* ---------- state-only terms of one evaluation (trig, cable geometry, M, bias) ---------- */
+typedef struct {
+    double cq[ND], sq[ND]; /* cos, sin of the joint angles */
+    cd_cables_t cg;        /* cable geometry at (q, qd) */
+    double M[ND * ND];     /* mass matrix (row-major) */
+    double bias[ND];       /* C(q, qd) qd + G(q) */
+} cd_terms_t;
+
+static void cd_terms(const double *p, const double *q, const double *qd, cd_terms_t *st, int cables)
 {
     cd_chain_t ch;
+    cd_trig(q, st->cq, st->sq);
+    if (cables) cd_cable_geometry(p, st->cq, st->sq, qd, &st->cg);
+    cd_chain(p, st->cq, st->sq, &ch);
+    cd_bias(p, &ch, qd, st->bias);
+    cd_mass_matrix(&ch, st->M);
+}
+
+/* qdd = M^-1 (tau - bias - F_v qd); tau holds the applied (joint or cable) torques.
+   Returns 0 on success, 1 if M is not positive definite (pivot index in *bad). */
+static int cd_qdd(const double *p, const cd_terms_t *st, const double *qd, const double *tau, double *qdd, int *bad)
+{
     double M[ND * ND], b[ND];
-    cd_chain(p, cq, sq, &ch);
-    cd_bias(p, &ch, qd, b);
-    cd_mass_matrix(&ch, M);
-    for (int j = 0; j < ND; ++j) b[j] = tau[j] - b[j] - P_joint_viscous * qd[j];
+    memcpy(M, st->M, sizeof M);
+    for (int j = 0; j < ND; ++j) b[j] = tau[j] - st->bias[j] - P_joint_viscous * qd[j];
     /* Cholesky M = L L^T in place (lower triangle) */
     for (int j = 0; j < ND; ++j) {
         double s = M[j * ND + j];
@@ -302,6 +359,97 @@ static int cd_forward_dynamics(const double *p, const double *cq, const double *
         qdd[i] = s / M[i * ND + i];
     }
     return 0;
+}
+
+/* Cache of cd_terms in the FMU workspace after the W-method factors: outputs_c fills it at the
+   end of a step and the next substep's jacobian_c finds it when (p, x) are bitwise equal (the
+   terms depend on p and x only), so the state-only work is not done twice.  A miss recomputes,
+   so results never depend on the cache (it is not part of the FMU state). */
+typedef struct {
+    double valid;
+    double key[FMUGEN_NP + FMUGEN_NX];
+    cd_terms_t st;
+} cd_cache_t;
+
+#define CD_RW_WORKSPACE (ND * ND)
+typedef char cd_workspace_size_check[(sizeof(cd_cache_t) + sizeof(double) * CD_RW_WORKSPACE
+                                      <= sizeof(double) * FMUGEN_NW) ? 1 : -1];
+
+static const cd_terms_t *cd_terms_cached(const double *p, const double *x, const double *q, const double *qd,
+                                         double *w)
+{
+    cd_cache_t *cc = (cd_cache_t *)(w + CD_RW_WORKSPACE);
+    if (cc->valid == 1.0 && memcmp(cc->key, p, sizeof(double) * FMUGEN_NP) == 0
+        && memcmp(cc->key + FMUGEN_NP, x, sizeof(double) * FMUGEN_NX) == 0)
+        return &cc->st;
+    cd_terms(p, q, qd, &cc->st, 1);
+    memcpy(cc->key, p, sizeof(double) * FMUGEN_NP);
+    memcpy(cc->key + FMUGEN_NP, x, sizeof(double) * FMUGEN_NX);
+    cc->valid = 1.0;
+    return &cc->st;
+}
+
+/* ---------- Rosenbrock-W Jacobian: J = d(qdd)/d(qd) ~ M^-1 (A - F_v 1) on the joint-velocity block ----------
+   A = d(tau_cable)/d(qd) from cd_cable_forces_jac (hole friction inside its slip band, cable
+   damping), F_v the joint viscous friction; Coriolis terms and every other block of J are
+   left out (a W-method keeps its order with any J).  (I - hg J)^-1 v leaves all other state
+   components unchanged and solves (M - hg (A - F_v 1)) z = M v on the joint velocities.
+   Workspace: G = (M - hg (A - F_v 1))^-1 M (ND*ND, row-major) = CD_RW_WORKSPACE doubles. */
+static int cd_rw_prepare(const double *p, const double *M, const double *A, double hg, double *w)
+{
+    double LU[ND * ND], *G = w;
+    int piv[ND];
+    for (int e = 0; e < ND * ND; ++e) LU[e] = M[e] - hg * A[e];
+    for (int i = 0; i < ND; ++i) LU[i * ND + i] += hg * P_joint_viscous;
+    for (int j = 0; j < ND; ++j) { /* LU with partial pivoting */
+        int r = j;
+        double big = fabs(LU[j * ND + j]);
+        for (int i = j + 1; i < ND; ++i)
+            if (fabs(LU[i * ND + j]) > big) { big = fabs(LU[i * ND + j]); r = i; }
+        if (!(big > 0.0) || !isfinite(big)) return 1;
+        piv[j] = r;
+        if (r != j)
+            for (int e = 0; e < ND; ++e) { double t = LU[j * ND + e]; LU[j * ND + e] = LU[r * ND + e]; LU[r * ND + e] = t; }
+        const double inv = 1.0 / LU[j * ND + j];
+        for (int i = j + 1; i < ND; ++i) {
+            const double f = LU[i * ND + j] * inv;
+            LU[i * ND + j] = f;
+            for (int e = j + 1; e < ND; ++e) LU[i * ND + e] -= f * LU[j * ND + e];
+        }
+    }
+    memcpy(G, M, sizeof(double) * ND * ND); /* G = U^-1 L^-1 P M (P: all row swaps first) */
+    for (int j = 0; j < ND; ++j) {
+        const int r = piv[j];
+        if (r != j)
+            for (int e = 0; e < ND; ++e) { double t = G[j * ND + e]; G[j * ND + e] = G[r * ND + e]; G[r * ND + e] = t; }
+    }
+    for (int j = 0; j < ND; ++j) {
+        for (int i = j + 1; i < ND; ++i) {
+            const double f = LU[i * ND + j];
+            for (int e = 0; e < ND; ++e) G[i * ND + e] -= f * G[j * ND + e];
+        }
+    }
+    for (int i = ND - 1; i >= 0; --i) {
+        for (int k = i + 1; k < ND; ++k) {
+            const double f = LU[i * ND + k];
+            for (int e = 0; e < ND; ++e) G[i * ND + e] -= f * G[k * ND + e];
+        }
+        const double inv = 1.0 / LU[i * ND + i];
+        for (int e = 0; e < ND; ++e) G[i * ND + e] *= inv;
+    }
+    return 0;
+}
+
+/* v (joint-velocity block) <- (M - hg (A - F_v 1))^-1 M v = G v */
+static void cd_rw_solve(const double *w, double *v)
+{
+    double z[ND];
+    for (int i = 0; i < ND; ++i) {
+        double s = 0.0;
+        for (int k = 0; k < ND; ++k) s += w[i * ND + k] * v[k];
+        z[i] = s;
+    }
+    memcpy(v, z, sizeof z);
 }
 
 /* tip position in the base frame: joint centres advance by ell along each link's x axis */
@@ -339,6 +487,12 @@ static double cd_elastic_tension(const double *p, double L, double Ld, double la
     const double t = K * delta + P_damping_time * K * (Ld - lamd);
     return t > 0.0 ? t : 0.0;
 }
+
+/* dt/d(Ld) of cd_elastic_tension (damping D while the cable pulls, else 0) */
+static double cd_elastic_dtdv(const double *p, double lam, double t)
+{
+    return t > 0.0 ? P_damping_time * P_axial_stiffness / lam : 0.0;
+}
 #endif /* P_axial_stiffness */
 #endif /* P_link_pitch */
 """
@@ -349,9 +503,25 @@ def hole_angles(n_joints: int) -> list[float]:
     return [2 * math.pi * j / 3 + 2 * math.pi * k / (3 * n_joints) for k in range(n_joints) for j in range(3)]
 
 
+def asin_coefficients(n: int = 11) -> list[float]:
+    """Taylor coefficients of asin(x)/x in powers of x^2: (2k)! / (4^k (k!)^2 (2k+1))."""
+    return [math.factorial(2 * k) / (4**k * math.factorial(k) ** 2 * (2 * k + 1)) for k in range(n)]
+
+
+def workspace_size(n_joints: int, n_params: int, n_states: int) -> int:
+    """Doubles of FMU workspace used by the arm physics: W-method factors + the terms cache
+    (checked against sizeof in C at compile time)."""
+    nd, nc = 2 * n_joints, 3 * n_joints
+    rw = nd * nd
+    terms = 2 * nd + (2 * nc + 4 * nc * n_joints) + nd * nd + nd
+    return rw + 1 + n_params + n_states + terms
+
+
 def helpers_c(n_joints: int) -> str:
     """The physics helpers for a CDRM with ``n_joints`` universal joints."""
     phi = hole_angles(n_joints)
     cos_ = "{" + ", ".join(repr(math.cos(x)) for x in phi) + "}"
     sin_ = "{" + ", ".join(repr(math.sin(x)) for x in phi) + "}"
-    return HELPERS_C.replace("@NJ@", str(int(n_joints))).replace("@HOLE_COS@", cos_).replace("@HOLE_SIN@", sin_)
+    asin_ = "{" + ", ".join(repr(c) for c in asin_coefficients()) + "}"
+    return (HELPERS_C.replace("@NJ@", str(int(n_joints))).replace("@HOLE_COS@", cos_)
+            .replace("@HOLE_SIN@", sin_).replace("@ASIN_COEF@", asin_))
