@@ -95,13 +95,16 @@ class ReportLoop:
 @dataclass(frozen=True)
 class ReportSection:
     """What ``cdrm-cosim report`` compares: loops against one reference, metrics after
-    ``transient`` s, minimum tension after ``converged`` s, tensions against ``t_min`` N."""
+    ``transient`` s, minimum tension after the estimate has converged, tensions against
+    ``t_min`` N. ``converged`` (s) fixes that time; left out, it is the time after which every
+    loop's θ̂ stays within ``convergence_band`` (relative) of its final value."""
 
     title: str
     reference: str
     loops: tuple[ReportLoop, ...]
     transient: float = checked(non_negative, default=1.0)
-    converged: float = checked(non_negative, default=2.0)
+    converged: float | None = checked(non_negative, default=None)
+    convergence_band: float = checked(positive, default=0.02)
     t_min: float | None = None
 
 

@@ -31,6 +31,7 @@ class LoopMetrics:
 
     run: str
     label: str
+    converged_at: float  # s: tension metrics count from here
     rms_error: float  # rad, all joints, after the transient
     max_error: float  # rad
     min_tension: float | None  # N, after θ̂ has converged
@@ -57,12 +58,31 @@ def _load(run_dir: Path) -> tuple[pd.DataFrame, dict, dict]:
     return pd.read_csv(run_dir / "results.csv"), metadata, report
 
 
+def convergence_time(table: pd.DataFrame, report: dict) -> float:
+    """The report's ``converged`` time, or the first time after which every loop's θ̂ stays
+    within ``convergence_band`` of its final value (relative to its norm); 0 without θ̂."""
+    if report.get("converged") is not None:
+        return float(report["converged"])
+    time = table["time"].to_numpy()
+    latest = 0.0
+    for loop in report["loops"]:
+        if not loop.get("theta"):
+            continue
+        theta = table[_columns(table, loop["theta"])].to_numpy()
+        final = theta[-1]
+        outside = np.linalg.norm(theta - final, axis=1) > report.get("convergence_band", 0.02) * np.linalg.norm(final)
+        if outside.any():
+            latest = max(latest, float(time[min(np.nonzero(outside)[0][-1] + 1, len(time) - 1)]))
+    return latest
+
+
 def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
     """The metrics of every loop of one run."""
     table, metadata, report = _load(run_dir)
     time = table["time"].to_numpy()
     after_transient = time >= report.get("transient", 1.0)
-    converged = time >= report.get("converged", 2.0)
+    converged_at = convergence_time(table, report)
+    converged = time >= converged_at
     t_min = report.get("t_min")
     reference = table[_columns(table, report["reference"])].to_numpy()
     step = float(np.median(np.diff(time))) if len(time) > 1 else 0.0
@@ -81,7 +101,7 @@ def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
         if loop.get("infeasible"):
             infeasible = int(table[_columns(table, loop["infeasible"])[0]].iloc[-1])
         metrics.append(LoopMetrics(
-            run=run_dir.name, label=loop["label"],
+            run=run_dir.name, label=loop["label"], converged_at=converged_at,
             rms_error=float(np.sqrt(np.mean(late**2))) if late.size else float("nan"),
             max_error=float(np.abs(late).max()) if late.size else float("nan"),
             min_tension=min_tension, time_below_t_min=time_below, infeasible_steps=infeasible,
@@ -175,13 +195,14 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
         "## Metrics",
         "",
         "RMS and max joint error over all joints after each run's transient; minimum tension and time with any "
-        "cable below t_min − 0.5 N after the estimate has converged.",
+        "cable below t_min − 0.5 N after the estimate has converged (θ̂ within its band of the final value; the "
+        "PID loop of a run is measured from the same time).",
         "",
-        "| run | loop | RMS error [rad] | max error [rad] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor |",
-        "|---|---|---:|---:|---:|---:|---:|---:|",
+        "| run | loop | RMS error [rad] | max error [rad] | θ̂ converged at [s] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m in all_metrics:
-        lines.append(f"| {m.run} | {m.label} | {m.rms_error:.3e} | {m.max_error:.3e} | {_fmt(m.min_tension, '.2f')} | "
+        lines.append(f"| {m.run} | {m.label} | {m.rms_error:.3e} | {m.max_error:.3e} | {m.converged_at:.2f} | {_fmt(m.min_tension, '.2f')} | "
                      f"{_fmt(m.time_below_t_min, '.3f')} | {_fmt(m.infeasible_steps, 'd')} | {_fmt(m.real_time_factor, '.1f')} |")
     lines.append("")
     for section in sections:
