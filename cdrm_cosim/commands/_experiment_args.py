@@ -9,12 +9,13 @@ from cdrm_cosim.experiment import Experiment, load_experiment
 
 
 def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("experiment", type=Path, help="experiment file (TOML)")
+    parser.add_argument("experiments", type=Path, nargs="+", metavar="EXPERIMENT", help="experiment file(s) (TOML)")
     parser.add_argument("--fidelity", help="plant fidelity: joint-torque, ideal-cable, motor-cable or split "
                                            "(replaces the fidelity of every plant)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
 
 
-def load_from_arguments(args: argparse.Namespace) -> Experiment:
-    return load_experiment(args.experiment, args.overrides, args.fidelity)
+def load_from_arguments(args: argparse.Namespace) -> list[Experiment]:
+    """Every experiment of the command line, all validated before any runs."""
+    return [load_experiment(path, args.overrides, args.fidelity) for path in args.experiments]

@@ -16,10 +16,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_from_arguments(args)
-    simulation = experiment.simulation
-    print(f"{args.experiment}: ok — {len(simulation.blocks)} blocks, {len(simulation.connections)} connections, "
-          f"base tick {simulation.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s")
-    print("  feed-through order: " + " -> ".join(b.name for b in simulation.feedthrough))
-    print("  stepped after the tick (" + simulation.coupling + "): " + ", ".join(b.name for b in simulation.stateful))
+    for experiment in load_from_arguments(args):
+        simulation = experiment.simulation
+        print(f"{experiment.path}: ok — {len(simulation.blocks)} blocks, {len(simulation.connections)} connections, "
+              f"base tick {simulation.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s")
+        print("  feed-through order: " + " -> ".join(b.name for b in simulation.feedthrough))
+        print("  stepped after the tick (" + simulation.coupling + "): " + ", ".join(b.name for b in simulation.stateful))
     return 0
