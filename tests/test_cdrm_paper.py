@@ -1,0 +1,49 @@
+"""The first paper's claims as acceptance tests, on short versions of the experiments (the
+quintic motion compressed to 2 s, 3 s simulated): the adaptive controller tracks better than
+the PID baseline with and without the 0.5 kg payload, and once θ̂ has converged it keeps every
+cable at or above t_min − 0.5 N while the PID lets cables sag below t_min."""
+
+from pathlib import Path
+
+import pytest
+
+from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.report import loop_metrics, write_report
+from cdrm_cosim.runner import run_experiment
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+SHORT = ["experiment.duration=3.0", "blocks.reference.params.duration=2.0"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    dirs = {}
+    for name in ("cdrm8_adaptive_vs_pid", "cdrm8_payload"):
+        experiment = load_experiment(EXPERIMENTS / f"{name}.toml", SHORT)
+        assert run_experiment(experiment, out / name, show_progress=False).status == "complete"
+        dirs[name] = out / name
+    return dirs
+
+
+@pytest.mark.parametrize("name", ["cdrm8_adaptive_vs_pid", "cdrm8_payload"])
+def test_adaptive_tracks_better_and_keeps_the_cables_taut(runs, name):
+    metrics = {m.label: m for m in loop_metrics(runs[name])}
+    adaptive, pid = metrics["adaptive"], metrics["PID"]
+    assert adaptive.rms_error < pid.rms_error / 5
+    assert adaptive.converged_at < 3.0
+    assert adaptive.min_tension >= 20.0 - 0.5
+    assert adaptive.time_below_t_min == 0.0
+    assert pid.min_tension < 20.0 - 0.5  # the paper's Fig. 12: the PID dips below t_min
+    assert adaptive.infeasible_steps == 0
+
+
+def test_report_has_figures_and_the_metrics_table(runs, tmp_path):
+    report = write_report(list(runs.values()), tmp_path / "report.md")
+    text = report.read_text()
+    assert "| cdrm8_payload | adaptive |" in text and "| cdrm8_adaptive_vs_pid | PID |" in text
+    figures = sorted(p.name for p in (tmp_path / "report_figures").glob("*.png"))
+    for run in runs:
+        for kind in ("joint_errors", "tension", "theta", "motor_torque"):
+            assert f"{run}_{kind}.png" in figures
+            assert f"report_figures/{run}_{kind}.png" in text
