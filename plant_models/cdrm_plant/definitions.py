@@ -177,12 +177,15 @@ def _definition(name, description, kind, variables, states, initialize_c, deriva
         ptrs = "const double *cq = st->cq, *sq = st->sq;\nconst cd_cables_t *cg = &st->cg;\n(void)cg;\n"
         cables = int(kind != "joint-torque")  # joint-torque derivatives need no cable geometry
         local = (f"cd_terms_t st_;\ncd_terms(p, X_joint_angle_PTR, X_joint_velocity_PTR, &st_, {cables});\n"
-                 "const cd_terms_t *st = &st_;\n" + ptrs)
-        cached = "const cd_terms_t *st = cd_terms_cached(p, x, X_joint_angle_PTR, X_joint_velocity_PTR, w);\n" + ptrs
-        derivatives_c = local + textwrap.dedent(derivatives_c)
-        outputs_c = cached + textwrap.dedent(outputs_c)
+                 "const cd_terms_t *st = &st_;\n" + ptrs
+                 + "#define CD_CAPSTAN(t) cd_capstan(p, &st_.cg, (t), st_.gam, NULL)\n")
+        cached = ("const cd_terms_t *st = cd_terms_cached(p, x, X_joint_angle_PTR, X_joint_velocity_PTR, w);\n"
+                  + ptrs + "#define CD_CAPSTAN(t) ((void)0)\n")
+        end = "#undef CD_CAPSTAN\n"
+        derivatives_c = local + textwrap.dedent(derivatives_c) + end
+        outputs_c = cached + textwrap.dedent(outputs_c) + end
         if jacobian_c:
-            jacobian_c = cached + textwrap.dedent(jacobian_c)
+            jacobian_c = cached + textwrap.dedent(jacobian_c) + end
         n_p = sum(v.size for v in variables if v.causality == "parameter") + 1  # + internal_step
         nws = workspace_size(n, n_p, sum(s.size for s in states))
     rosw = integrator == "ros34pw2"
@@ -223,10 +226,13 @@ def joint_torque(params) -> PlantDefinition:
                        "joint-torque", variables, _joint_states(n), _INIT_JOINTS, deriv, out, n)
 
 
+# CD_CAPSTAN(t): the capstan gradients of the cables with t != 0 (derivatives_c); a no-op
+# where the cached terms already hold them for every cable (outputs_c, jacobian_c)
 _TENSION_FORCES = """\
 double tau[ND];
 for (int i = 0; i < ND; ++i) tau[i] = 0.0;
-cd_cable_forces(p, cg, t, tau);
+CD_CAPSTAN(t);
+cd_cable_torques(cg, st->gam, NULL, t, NULL, tau, NULL);
 """
 
 # jacobian_c variant: also A = dtau/dqd; needs dtdv[c] = dt_c/dLd_c (declared by the level)
@@ -234,7 +240,7 @@ _TENSION_FORCES_JAC = """\
 double tau[ND], A[ND * ND];
 for (int i = 0; i < ND; ++i) tau[i] = 0.0;
 for (int e = 0; e < ND * ND; ++e) A[e] = 0.0;
-cd_cable_forces_jac(p, cg, t, dtdv, tau, A);
+cd_cable_torques(cg, st->gam, st->phi, t, dtdv, tau, A);
 """
 
 

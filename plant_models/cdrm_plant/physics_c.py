@@ -121,60 +121,64 @@ static double cd_acos(double c)
     return acos(c < -1.0 ? -1.0 : c);
 }
 
-/* tau += -sum over crossings of t_segment * d(crossing length)/dq  (virtual work);
-   t: drum-side tensions (N, >= 0).  Capstan factor exp(mu*beta*sat(Ld/vs)) per hole.
-   With A != NULL also A += d(tau)/d(qd) (row-major ND x ND) for the Rosenbrock-W
-   Jacobian: through sat(Ld/vs) inside the slip band and through dtdv[c] = dt_c/dLd_c. */
-static void cd_cable_forces_jac(const double *p, const cd_cables_t *cg, const double *t, const double *dtdv,
-                                double *tau, double *A)
+/* Capstan-weighted crossing gradients of every cable (state-only; tensions enter linearly):
+   gam_c = sum_i exp(e_c B_ci) d(d_i)/dq, e_c = mu sat(Ld_c/vs), B_ci the bend accumulated from
+   the drum to crossing i, so the generalised cable force is tau = -sum_c t_c gam_c (virtual
+   work on the segment lengths, t_c the drum-side tension).  phi_c = d gam_c / d Ld_c (through
+   sat inside the slip band), for the Rosenbrock-W Jacobian.  Row c holds joints 0..2k+1.
+   t (optional): only cables with t[c] != 0 are computed (the others are not used). */
+static void cd_capstan(const double *p, const cd_cables_t *cg, const double *t, double gam[][ND], double phi[][ND])
 {
     const double mu = P_hole_coefficient, vs = P_hole_slip_speed;
     for (int c = 0; c < NC; ++c) {
         const int k = c / 3;
-        const double t0 = t[c];
-        const double dv = dtdv ? dtdv[c] : 0.0;
-        if (t0 == 0.0 && dv == 0.0) continue;
+        if (t != NULL && t[c] == 0.0) continue;
         double s = vs > 0.0 ? cg->Ld[c] / vs : (cg->Ld[c] > 0.0 ? 1.0 : (cg->Ld[c] < 0.0 ? -1.0 : 0.0));
         double dsdv = vs > 0.0 ? 1.0 / vs : 0.0; /* d sat / d Ld inside the band */
         if (s >= 1.0) { s = 1.0; dsdv = 0.0; }
         if (s <= -1.0) { s = -1.0; dsdv = 0.0; }
-        const double e = mu * s;
-        const int need_bend = e != 0.0 || (A != NULL && mu != 0.0 && dsdv != 0.0);
-        double bend = 0.0, wv[ND];
+        const double e = mu * s, de = mu * dsdv;
+        const int need_bend = e != 0.0 || (phi != NULL && de != 0.0);
+        double bend = 0.0;
         for (int i = 0; i <= k; ++i) {
             double ef = 1.0;
             if (need_bend) {
                 bend += cd_acos(cg->cdist[c][i]);
                 if (e != 0.0) ef = exp(e * bend);
             }
-            const double ts = t0 * ef;
-            tau[2 * i] -= ts * cg->ga[c][i];
-            tau[2 * i + 1] -= ts * cg->gb[c][i];
-            if (A != NULL) { /* d(ts)/d(Ld) = ef * (t0 mu bend dsdv + dt0/dLd) */
-                const double dts = ef * (t0 * mu * bend * dsdv + dv);
-                wv[2 * i] = dts * cg->ga[c][i];
-                wv[2 * i + 1] = dts * cg->gb[c][i];
+            gam[c][2 * i] = ef * cg->ga[c][i];
+            gam[c][2 * i + 1] = ef * cg->gb[c][i];
+            if (phi != NULL) {
+                const double f = de * bend * ef;
+                phi[c][2 * i] = f * cg->ga[c][i];
+                phi[c][2 * i + 1] = f * cg->gb[c][i];
             }
             if (need_bend) bend += cd_acos(cg->cprox[c][i]);
-        }
-        if (A != NULL) { /* A -= w G^T with G = dLd/dqd = (ga_0, gb_0, ..., ga_k, gb_k, 0...) */
-            const int nk = 2 * k + 2;
-            for (int r = 0; r < nk; ++r) {
-                const double wr = wv[r];
-                if (wr == 0.0) continue;
-                double *Ar = A + r * ND;
-                for (int i = 0; i <= k; ++i) {
-                    Ar[2 * i] -= wr * cg->ga[c][i];
-                    Ar[2 * i + 1] -= wr * cg->gb[c][i];
-                }
-            }
         }
     }
 }
 
-static void cd_cable_forces(const double *p, const cd_cables_t *cg, const double *t, double *tau)
+/* tau -= sum_c t_c gam_c; with A != NULL also A += d(tau)/d(qd) = -sum_c (t_c phi_c + dtdv_c gam_c) G_c^T,
+   G_c = d(Ld_c)/d(qd) = (ga_c0, gb_c0, ..., ga_ck, gb_ck, 0, ...); dtdv_c = d t_c / d Ld_c. */
+static void cd_cable_torques(const cd_cables_t *cg, const double gam[][ND], const double phi[][ND], const double *t,
+                             const double *dtdv, double *tau, double *A)
 {
-    cd_cable_forces_jac(p, cg, t, NULL, tau, NULL);
+    for (int c = 0; c < NC; ++c) {
+        const int nk = 2 * (c / 3) + 2;
+        const double t0 = t[c], dv = A != NULL ? dtdv[c] : 0.0;
+        if (t0 != 0.0)
+            for (int r = 0; r < nk; ++r) tau[r] -= t0 * gam[c][r];
+        if (A == NULL || (t0 == 0.0 && dv == 0.0)) continue;
+        for (int r = 0; r < nk; ++r) {
+            const double wr = t0 * phi[c][r] + dv * gam[c][r];
+            if (wr == 0.0) continue;
+            double *Ar = A + r * ND;
+            for (int i = 0; 2 * i < nk; ++i) {
+                Ar[2 * i] -= wr * cg->ga[c][i];
+                Ar[2 * i + 1] -= wr * cg->gb[c][i];
+            }
+        }
+    }
 }
 #endif /* P_hole_coefficient */
 
@@ -316,6 +320,10 @@ typedef struct {
     cd_cables_t cg;        /* cable geometry at (q, qd) */
     double M[ND * ND];     /* mass matrix (row-major) */
     double bias[ND];       /* C(q, qd) qd + G(q) */
+#ifdef P_hole_coefficient
+    double gam[NC][ND];    /* capstan-weighted cable gradients (cd_capstan) */
+    double phi[NC][ND];    /* their derivative by Ld (cached terms only) */
+#endif
 } cd_terms_t;
 
 static void cd_terms(const double *p, const double *q, const double *qd, cd_terms_t *st, int cables)
@@ -363,7 +371,8 @@ static int cd_qdd(const double *p, const cd_terms_t *st, const double *qd, const
 
 /* Cache of cd_terms in the FMU workspace after the W-method factors: outputs_c fills it at the
    end of a step and the next substep's jacobian_c finds it when (p, x) are bitwise equal (the
-   terms depend on p and x only), so the state-only work is not done twice.  A miss recomputes,
+   terms, including the capstan gradients of every cable, depend on p and x only), so the
+   state-only work is not done twice.  A miss recomputes,
    so results never depend on the cache (it is not part of the FMU state). */
 typedef struct {
     double valid;
@@ -383,6 +392,9 @@ static const cd_terms_t *cd_terms_cached(const double *p, const double *x, const
         && memcmp(cc->key + FMUGEN_NP, x, sizeof(double) * FMUGEN_NX) == 0)
         return &cc->st;
     cd_terms(p, q, qd, &cc->st, 1);
+#ifdef P_hole_coefficient
+    cd_capstan(p, &cc->st.cg, NULL, cc->st.gam, cc->st.phi); /* every cable: tensions may change */
+#endif
     memcpy(cc->key, p, sizeof(double) * FMUGEN_NP);
     memcpy(cc->key + FMUGEN_NP, x, sizeof(double) * FMUGEN_NX);
     cc->valid = 1.0;
@@ -513,7 +525,7 @@ def workspace_size(n_joints: int, n_params: int, n_states: int) -> int:
     (checked against sizeof in C at compile time)."""
     nd, nc = 2 * n_joints, 3 * n_joints
     rw = nd * nd
-    terms = 2 * nd + (2 * nc + 4 * nc * n_joints) + nd * nd + nd
+    terms = 2 * nd + (2 * nc + 4 * nc * n_joints) + nd * nd + nd + 2 * nc * nd
     return rw + 1 + n_params + n_states + terms
 
 

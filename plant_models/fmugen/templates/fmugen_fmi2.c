@@ -14,6 +14,7 @@
  * Single compilation unit: build with
  *   gcc -O2 -fPIC -shared -I. fmugen_fmi2.c -o <model>.so -lm
  */
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -502,7 +503,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     static const char *fn = "fmi2DoStep";
     fmugen_comp_t *c = (fmugen_comp_t *)comp;
     const double t0 = currentCommunicationPoint, H = communicationStepSize;
-    double hmax, h, nd, err_t = t0;
+    double hmax, h, nd, err_t = t0, Hs = H;
     long n, k;
     int i, bad = 0;
     (void)noSetFMUStatePriorToCurrentPoint;
@@ -516,14 +517,25 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         c->d.time = t0;
         return fmugen_update(c, fn);
     }
+    {
+        /* Canonical step length: importers form H differently (fmpy passes the step h itself,
+           libcosim the difference t_{k+1} - t_k of two double time points, e.g.
+           0.0010000000000000009 or 0.00099999999999988987 for 1 ms).  An H that is a whole
+           number of nanoseconds up to the rounding of two time points of size |t0| is replaced
+           by that number of ns (ns / 1e9, correctly rounded), so the substeps, and hence the
+           states, do not depend on the importer's rounding.  Other H are used as given. */
+        const double ns = floor(H * 1e9 + 0.5);
+        const double Hc = ns / 1e9;
+        if (ns >= 1.0 && fabs(Hc - H) <= 8.0 * DBL_EPSILON * (fabs(t0) + H)) Hs = Hc;
+    }
     hmax = c->d.p[FMUGEN_P_INTERNAL_STEP];
     if (!(hmax > 0.0) || !isfinite(hmax)) return fmugen_fail(c, fn, "internal_step must be positive", t0);
     /* the tiny tolerance keeps e.g. H=1e-3, hmax=1e-4 at 10 substeps despite rounding */
-    nd = ceil(H / hmax - 1e-9);
+    nd = ceil(Hs / hmax - 1e-9);
     if (nd < 1.0) nd = 1.0;
     if (nd > 1e9) return fmugen_fail(c, fn, "communication step / internal_step exceeds 1e9 substeps", t0);
     n = (long)nd;
-    h = H / (double)n;
+    h = Hs / (double)n;
 
     for (k = 0; k < n; ++k) {
         const double t = t0 + (double)k * h;
