@@ -17,6 +17,7 @@ blocks further.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -111,44 +112,77 @@ class Simulation:
         for block in self.blocks.values():
             block.terminate()
 
+    def _due(self, t_ns: int) -> tuple[list, list, list]:
+        """Blocks due at ``t_ns``: (stateful blocks that publish, feed-through blocks with
+        their dt, stateful blocks that step with their dt)."""
+
+        def due(block: Block) -> bool:
+            return t_ns >= block.offset_ns and (t_ns - block.offset_ns) % block.period_ns == 0
+
+        publish = [b for b in self.stateful if due(b)]
+        feedthrough = [(b, b.period_ns * 1e-9) for b in self.feedthrough if due(b)]
+        stepping = [(b, b.period_ns * 1e-9) for b in publish]
+        return publish, feedthrough, stepping
+
+    def _schedule(self):
+        """``due(t_ns)`` with the pattern of one hyperperiod (LCM of the periods) cached: after
+        the last offset the same blocks are due at t and at t + hyperperiod."""
+        hyperperiod = math.lcm(*(b.period_ns for b in self.blocks.values()))
+        settled = max(b.offset_ns for b in self.blocks.values())
+        if hyperperiod // self.tick_ns > 100_000:
+            return self._due
+        cache: dict[int, tuple] = {}
+
+        def due(t_ns: int):
+            if t_ns < settled:
+                return self._due(t_ns)
+            phase = (t_ns - settled) % hyperperiod
+            entry = cache.get(phase)
+            if entry is None:
+                entry = cache[phase] = self._due(t_ns)
+            return entry
+
+        return due
+
     def run(self, end_ns: int, observers: list[Observer] = (), progress: Callable[[int], None] | None = None) -> None:
-        """Step from 0 to ``end_ns`` (a multiple of the base tick)."""
+        """Step from 0 to ``end_ns`` (a multiple of the base tick); ``progress(t_ns)`` is called
+        every 64 ticks (it may raise KeyboardInterrupt to stop between ticks)."""
         tick = self.tick_ns
         if end_ns % tick:
             raise ValueError(f"end time {end_ns} ns is not a multiple of the base tick {tick} ns")
         events = list(self.events)
         gauss_seidel = self.coupling == "gauss-seidel"
-        feedthrough = [(b, b.period_ns, b.offset_ns, b.period_ns * 1e-9) for b in self.feedthrough]
-        stateful = [(b, b.period_ns, b.offset_ns, b.period_ns * 1e-9) for b in self.stateful]
+        due = self._schedule()
+        read = self._read
         t_ns = 0
+        ticks = 0
         while True:
             t = t_ns * 1e-9
-            for block, period, offset, _dt in stateful:
-                if t_ns >= offset and (t_ns - offset) % period == 0:
-                    self._publish(block)
+            publish, feedthrough, stepping = due(t_ns)
+            for block in publish:
+                self._publish(block)
             while events and events[0].time_ns <= t_ns:
                 event = events.pop(0)
                 self.blocks[event.block].set_parameter(event.name, event.value)
-            for block, period, offset, dt in feedthrough:
-                if t_ns >= offset and (t_ns - offset) % period == 0:
-                    self._read(block)
-                    block.step(t, dt)
+            for block, dt in feedthrough:
+                read(block)
+                block.step(t, dt)
             for observer in observers:
                 observer.observe(t_ns)
             if t_ns >= end_ns:
                 break
-            due = [(block, dt) for block, period, offset, dt in stateful if t_ns >= offset and (t_ns - offset) % period == 0]
             if gauss_seidel:
                 stepped: set[str] = set()
-                for block, dt in due:
-                    self._read(block, stepped)
+                for block, dt in stepping:
+                    read(block, stepped)
                     block.step(t, dt)
                     stepped.add(block.name)
             else:
-                for block, _dt in due:
-                    self._read(block)
-                for block, dt in due:
+                for block, _dt in stepping:
+                    read(block)
+                for block, dt in stepping:
                     block.step(t, dt)
             t_ns += tick
-            if progress is not None:
+            ticks += 1
+            if progress is not None and ticks % 64 == 0:
                 progress(t_ns)
