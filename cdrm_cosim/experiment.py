@@ -47,6 +47,7 @@ class ExperimentSection:
     description: str = ""
     seed: int = 0
     coupling: str = checked(_one_of("jacobi", "gauss-seidel"), default="jacobi")
+    profile: bool = False  #: time every block's steps; the means go to run.json
 
 
 @dataclass(frozen=True)

@@ -122,6 +122,8 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
                 bar.update((t_ns - shown[0]) / 1e9)
                 shown[0] = t_ns
 
+        if experiment.spec.experiment.profile:
+            simulation.enable_profiling()
         try:
             simulation.setup(0.0)
             simulation.run(experiment.duration_ns, [recorder], progress)
@@ -153,6 +155,7 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         "seed": experiment.spec.experiment.seed,
         "wall_time_s": wall,
         "real_time_factor": simulated / wall if wall > 0 else None,
+        "block_step_times": simulation.step_times() or None,
         "units": units,
         "blocks": {name: block.describe() for name, block in simulation.blocks.items()},
         "resolved_experiment": experiment.table,

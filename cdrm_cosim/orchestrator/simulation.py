@@ -18,6 +18,7 @@ blocks further.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable, Protocol
 
@@ -143,6 +144,32 @@ class Simulation:
             return entry
 
         return due
+
+    def enable_profiling(self) -> None:
+        """Time every block's ``step`` (wall clock); read the results with :meth:`step_times`.
+        The first step is kept apart: it may include loading compiled code."""
+        self._step_ns: dict[str, list[int]] = {name: [0, 0, 0] for name in self.blocks}
+        for block in self.blocks.values():
+            step, totals = block.step, self._step_ns[block.name]
+
+            def timed(t, dt, _step=step, _totals=totals, _clock=time.perf_counter_ns):
+                start = _clock()
+                _step(t, dt)
+                elapsed = _clock() - start
+                if _totals[1] == 0:
+                    _totals[2] = elapsed
+                else:
+                    _totals[0] += elapsed
+                _totals[1] += 1
+
+            block.step = timed
+
+    def step_times(self) -> dict[str, dict[str, float]]:
+        """Per block: steps, mean µs per step after the first, µs of the first step."""
+        return {
+            name: {"steps": calls, "mean_us": total / (calls - 1) / 1000 if calls > 1 else 0.0, "first_us": first / 1000}
+            for name, (total, calls, first) in getattr(self, "_step_ns", {}).items()
+        }
 
     def run(self, end_ns: int, observers: list[Observer] = (), progress: Callable[[int], None] | None = None) -> None:
         """Step from 0 to ``end_ns`` (a multiple of the base tick); ``progress(t_ns)`` is called
