@@ -74,30 +74,27 @@ typedef struct {
 
 static void cd_cable_geometry(const double *p, const double *cq, const double *sq, const double *qd, cd_cables_t *cg)
 {
-    double R[NJ][9], Ra[NJ][9], Rb[NJ][9];
     const double a = P_disc_offset, r = P_disc_radius, ell = P_link_pitch;
-    for (int i = 0; i < NJ; ++i) cd_ujoint(cq[2 * i], sq[2 * i], cq[2 * i + 1], sq[2 * i + 1], R[i], Ra[i], Rb[i]);
     for (int c = 0; c < NC; ++c) {
         const int k = c / 3;
         const double py = r * cd_hole_cos[c], pz = r * cd_hole_sin[c];
         double len = P_drum_to_base_length + k * (ell - 2.0 * a), ld = 0.0;
         for (int i = 0; i <= k; ++i) {
-            const double *Ri = R[i], *A = Ra[i], *B = Rb[i];
-            /* v = R_i (a, py, pz) - (-a, py, pz), in the frame of link i-1 */
-            double v0 = Ri[0] * a + Ri[1] * py + Ri[2] * pz + a;
-            double v1 = Ri[3] * a + Ri[4] * py + Ri[5] * pz - py;
-            double v2 = Ri[6] * a + Ri[7] * py + Ri[8] * pz - pz;
+            /* R_i = Ry(al) Rz(be) applied to the hole h = (a, py, pz): w = Rz(be) h, R h = Ry(al) w,
+               dR/dal h = Ry'(al) w, dR/dbe h = Ry(al) (-w1, w0, 0) */
+            const double ca = cq[2 * i], sa = sq[2 * i], cb = cq[2 * i + 1], sb = sq[2 * i + 1];
+            const double w0 = a * cb - py * sb, w1 = a * sb + py * cb;
+            /* v = R_i h - (-a, py, pz), in the frame of link i-1 */
+            const double v0 = ca * w0 + sa * pz + a, v1 = w1 - py, v2 = ca * pz - sa * w0 - pz;
             const double d = sqrt(v0 * v0 + v1 * v1 + v2 * v2), id = 1.0 / d;
-            const double ga = (v0 * (A[0] * a + A[1] * py + A[2] * pz) + v1 * (A[3] * a + A[4] * py + A[5] * pz)
-                               + v2 * (A[6] * a + A[7] * py + A[8] * pz)) * id;
-            const double gb = (v0 * (B[0] * a + B[1] * py + B[2] * pz) + v1 * (B[3] * a + B[4] * py + B[5] * pz)
-                               + v2 * (B[6] * a + B[7] * py + B[8] * pz)) * id;
+            const double ga = (v0 * (ca * pz - sa * w0) - v2 * (ca * w0 + sa * pz)) * id;
+            const double gb = (-v0 * ca * w1 + v1 * w0 + v2 * sa * w1) * id;
             len += d;
             ld += ga * qd[2 * i] + gb * qd[2 * i + 1];
             cg->ga[c][i] = ga;
             cg->gb[c][i] = gb;
-            cg->cdist[c][i] = v0 * id;                                    /* x̂ of link i-1 vs v/d */
-            cg->cprox[c][i] = (v0 * Ri[0] + v1 * Ri[3] + v2 * Ri[6]) * id; /* v/d vs R_i x̂ */
+            cg->cdist[c][i] = v0 * id;                                  /* x̂ of link i-1 vs v/d */
+            cg->cprox[c][i] = (v0 * ca * cb + v1 * sb - v2 * sa * cb) * id; /* v/d vs R_i x̂ */
         }
         cg->L[c] = len;
         cg->Ld[c] = ld;
