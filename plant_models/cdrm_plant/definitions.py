@@ -128,13 +128,23 @@ _DYNAMICS = """\
 }
 """
 
+# outputs_c of the cable levels: qdd memoised with the cached terms for the tensions t
+_DYNAMICS_MEMO = """\
+{
+    int bad = 0;
+    if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
+    if (cd_qdd_memo(p, w, st, X_joint_velocity_PTR, t, tau, QDD, &bad))
+        PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
+}
+"""
+
 # Rosenbrock-W preparation (jacobian_c): the derivative at x as in derivatives_c plus the
 # factorisation of M - hg*(dtau/dqd - F_v) (see physics_c, cd_rw_prepare)
 _DYNAMICS_JAC = """\
 {
     int bad = 0;
     if (!cd_all_finite(tau, ND)) PLANT_ERROR("joint torque is not finite");
-    if (cd_qdd(p, st, X_joint_velocity_PTR, tau, DX_joint_velocity_PTR, &bad))
+    if (cd_qdd_memo(p, w, st, X_joint_velocity_PTR, t, tau, DX_joint_velocity_PTR, &bad))
         PLANT_ERROR("mass matrix not positive definite (pivot %d); check inertia parameters", bad + 1);
     if (cd_rw_prepare(p, st->M, A, hg, w))
         PLANT_ERROR("Rosenbrock-W matrix M - h*gamma*dtau/dqd is singular");
@@ -265,7 +275,7 @@ def ideal_cable(params) -> PlantDefinition:
            + _DYNAMICS_JAC)
     deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
-    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "ideal-cable"),
                        f"{params.robot.name} CDRM, ideal-cable level: inputs drum-side tensions, rigid cables, "
                        "capstan hole friction, cable forces by virtual work on the segment lengths",
@@ -360,7 +370,7 @@ for (int c = 0; c < NC; ++c) {
     Y_motor_velocity(c) = X_motor_velocity_state(c);
 }
 #define QDD Y_qdd_PTR
-""" + _DYNAMICS + "#undef QDD\n"
+""" + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "motor-cable"),
                        f"{params.robot.name} CDRM, motor-cable level: inputs motor torques; motors, drums, elastic "
                        "unilateral cables (K = EA/lambda, D = damping_time*K, lambda = lambda0 - (r_d/n) theta_m), "
@@ -445,7 +455,7 @@ for (int c = 0; c < NC; ++c) DX_cable_free_length0(c) = 0.0;
     assert "dtdv[c] = cd_elastic_dtdv" in jac
     deriv = common + arm_dx + "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
-    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "split-arm"),
                        f"{params.robot.name} CDRM split level, arm: manipulator + elastic unilateral cables driven "
                        "by payout position/velocity inputs, pretension t_min at q0, capstan hole friction",

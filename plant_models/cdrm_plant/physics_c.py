@@ -375,6 +375,9 @@ typedef struct {
     double valid;
     double key[FMUGEN_NP + FMUGEN_NX];
     cd_terms_t st;
+    double memo_valid;    /* qdd of the cached terms for the tensions memo_t (cd_qdd_memo) */
+    double memo_t[NC];
+    double memo_qdd[ND];
 } cd_cache_t;
 
 #define CD_RW_WORKSPACE (ND * ND)
@@ -395,7 +398,26 @@ static const cd_terms_t *cd_terms_cached(const double *p, const double *x, const
     memcpy(cc->key, p, sizeof(double) * FMUGEN_NP);
     memcpy(cc->key + FMUGEN_NP, x, sizeof(double) * FMUGEN_NX);
     cc->valid = 1.0;
+    cc->memo_valid = 0.0;
     return &cc->st;
+}
+
+/* cd_qdd for the cached terms (st from cd_terms_cached) and cable torques tau = -sum t_c gam_c:
+   the result of the last call is reused when the tensions t are bitwise equal (tau then is too),
+   e.g. the motor-cable outputs at the end of a step and the next step's jacobian_c. */
+static int cd_qdd_memo(const double *p, double *w, const cd_terms_t *st, const double *qd, const double *t,
+                       const double *tau, double *qdd, int *bad)
+{
+    cd_cache_t *cc = (cd_cache_t *)(w + CD_RW_WORKSPACE);
+    if (cc->memo_valid == 1.0 && memcmp(cc->memo_t, t, sizeof(double) * NC) == 0) {
+        memcpy(qdd, cc->memo_qdd, sizeof(double) * ND);
+        return 0;
+    }
+    if (cd_qdd(p, st, qd, tau, qdd, bad)) return 1;
+    memcpy(cc->memo_t, t, sizeof(double) * NC);
+    memcpy(cc->memo_qdd, qdd, sizeof(double) * ND);
+    cc->memo_valid = 1.0;
+    return 0;
 }
 
 /* ---------- Rosenbrock-W Jacobian: J = d(qdd)/d(qd) ~ M^-1 (A - F_v 1) on the joint-velocity block ----------
@@ -523,7 +545,7 @@ def workspace_size(n_joints: int, n_params: int, n_states: int) -> int:
     nd, nc = 2 * n_joints, 3 * n_joints
     rw = nd * nd
     terms = 2 * nd + (2 * nc + 4 * nc * n_joints) + nd * nd + nd + 2 * nc * nd
-    return rw + 1 + n_params + n_states + terms
+    return rw + 1 + n_params + n_states + terms + 1 + nc + nd
 
 
 def helpers_c(n_joints: int) -> str:

@@ -552,20 +552,20 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         for (s = 0; s < FMUGEN_ROSW_STAGES; ++s) {
             double *U = c->rw_u[s];
             if (s > 0) {
-                for (i = 0; i < FMUGEN_NX; ++i) {
-                    double v = x[i];
-                    for (j = 0; j < s; ++j) v += fmugen_rw_a[4 * s + j] * c->rw_u[j][i];
-                    c->xt[i] = v;
+                memcpy(c->xt, x, sizeof(double) * FMUGEN_NX);
+                for (j = 0; j < s; ++j) {
+                    const double a = fmugen_rw_a[4 * s + j], *Uj = c->rw_u[j];
+                    for (i = 0; i < FMUGEN_NX; ++i) c->xt[i] += a * Uj[i];
                 }
                 if (fmugen_deriv(c, t + fmugen_rw_alpha[s] * h, c->xt, c->k1)) {
                     err_t = t + fmugen_rw_alpha[s] * h;
                     goto deriv_error;
                 }
             }
-            for (i = 0; i < FMUGEN_NX; ++i) {
-                double v = 0.0;
-                for (j = 0; j < s; ++j) v += fmugen_rw_c[4 * s + j] * c->rw_u[j][i];
-                U[i] = hg * (c->k1[i] + v / h);
+            for (i = 0; i < FMUGEN_NX; ++i) U[i] = hg * c->k1[i];
+            for (j = 0; j < s; ++j) {
+                const double cc = hg * fmugen_rw_c[4 * s + j] / h, *Uj = c->rw_u[j];
+                for (i = 0; i < FMUGEN_NX; ++i) U[i] += cc * Uj[i];
             }
             c->msg[0] = '\0';
             if (plant_solve(c->d.p, c->w, U, c->msg)) {
@@ -573,10 +573,10 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
                 goto solve_error;
             }
         }
-        for (i = 0; i < FMUGEN_NX; ++i) {
-            double v = x[i];
-            for (s = 0; s < FMUGEN_ROSW_STAGES; ++s) v += fmugen_rw_m[s] * c->rw_u[s][i];
-            c->xt[i] = v;
+        memcpy(c->xt, x, sizeof(double) * FMUGEN_NX);
+        for (s = 0; s < FMUGEN_ROSW_STAGES; ++s) {
+            const double m = fmugen_rw_m[s], *Us = c->rw_u[s];
+            for (i = 0; i < FMUGEN_NX; ++i) c->xt[i] += m * Us[i];
         }
 #else
         err_t = t;
