@@ -25,7 +25,7 @@ import math
 
 HELPERS_C = r"""
 #if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC optimize("O3") /* the physics is small fixed-size loops: unrolling pays */
+#pragma GCC optimize("O3", "no-math-errno") /* small fixed-size loops: unrolling pays; sqrt inline (errno unused) */
 #endif
 #define NJ @NJ@
 #define ND (2 * NJ)
@@ -337,31 +337,32 @@ static void cd_terms(const double *p, const double *q, const double *qd, cd_term
    Returns 0 on success, 1 if M is not positive definite (pivot index in *bad). */
 static int cd_qdd(const double *p, const cd_terms_t *st, const double *qd, const double *tau, double *qdd, int *bad)
 {
-    double M[ND * ND], b[ND];
+    double M[ND * ND], b[ND], inv[ND];
     memcpy(M, st->M, sizeof M);
     for (int j = 0; j < ND; ++j) b[j] = tau[j] - st->bias[j] - P_joint_viscous * qd[j];
-    /* Cholesky M = L L^T in place (lower triangle) */
+    /* Cholesky M = L L^T in place (lower triangle); inv = 1 / diag(L) */
     for (int j = 0; j < ND; ++j) {
         double s = M[j * ND + j];
         for (int k = 0; k < j; ++k) s -= M[j * ND + k] * M[j * ND + k];
         if (!(s > 0.0)) { *bad = j; return 1; }
         const double d = sqrt(s);
+        inv[j] = 1.0 / d;
         M[j * ND + j] = d;
         for (int i = j + 1; i < ND; ++i) {
             double t = M[i * ND + j];
             for (int k = 0; k < j; ++k) t -= M[i * ND + k] * M[j * ND + k];
-            M[i * ND + j] = t / d;
+            M[i * ND + j] = t * inv[j];
         }
     }
     for (int i = 0; i < ND; ++i) { /* L y = b */
         double s = b[i];
         for (int k = 0; k < i; ++k) s -= M[i * ND + k] * qdd[k];
-        qdd[i] = s / M[i * ND + i];
+        qdd[i] = s * inv[i];
     }
     for (int i = ND - 1; i >= 0; --i) { /* L^T x = y */
         double s = qdd[i];
         for (int k = i + 1; k < ND; ++k) s -= M[k * ND + i] * qdd[k];
-        qdd[i] = s / M[i * ND + i];
+        qdd[i] = s * inv[i];
     }
     return 0;
 }
