@@ -9,6 +9,7 @@ import subprocess
 import sys
 import textwrap
 import zipfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,12 @@ from plant_models.fmugen import (
     build_fmu,
     fmu_content_hash,
 )
-from plant_models.fmugen.examples import first_order_lag, mass_spring_damper, threshold_error_plant
+from plant_models.fmugen.examples import (
+    first_order_lag,
+    mass_spring_damper,
+    stiff_mass_spring_damper,
+    threshold_error_plant,
+)
 from cdrm_cosim.blocks.fmu_block import LogCapture
 
 REPO = Path(__file__).resolve().parents[1]
@@ -194,6 +200,95 @@ def test_msd_matches_reference(fmu_dir, H):
     assert np.max(np.abs(out[:, 0] - ref.y[0])) < 1e-8
     assert np.max(np.abs(out[:, 1] - ref.y[1])) < 1e-8
     assert np.max(np.abs(out[:, 2] - acc)) < 1e-7  # = k/m * position error
+
+
+# --------------------------------------------------------------------------- Rosenbrock-W integrator
+
+
+def _msd_exact(m, k, c, x0, v0, F, H, n):
+    """Exact samples of m x'' + c x' + k x = F every H (matrix exponential of the augmented system)."""
+    from scipy.linalg import expm
+
+    aug = np.zeros((3, 3))
+    aug[:2, :2] = [[0.0, 1.0], [-k / m, -c / m]]
+    aug[1, 2] = F / m
+    step = expm(aug * H)
+    z, out = np.array([x0, v0, 1.0]), []
+    for _ in range(n):
+        z = step @ z
+        out.append(z[:2])
+    return np.array(out)
+
+
+def _run_msd(path, H, n, start):
+    s, vr = open_slave(path, start)
+    out = []
+    for i in range(n):
+        s.doStep(i * H, H)
+        out.append(s.getReal([vr["position"], vr["velocity"]]))
+    close_slave(s)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("jacobian", ["exact", "damping"])
+def test_rosw_is_third_order_for_any_jacobian(tmp_path, jacobian):
+    """ROS34PW2 is a W-method: order 3 with the exact J and with an approximate one (here
+    only the damping entry), measured against the exact solution at three internal steps."""
+    errors = []
+    for h in (1e-2, 5e-3, 2.5e-3):
+        defn = stiff_mass_spring_damper(c=2.0, jacobian=jacobian, internal_step=h, name=f"Msd{int(h * 1e4)}")
+        out = _run_msd(build_fmu(defn, tmp_path), 1e-2, 100, {"force": 1.0})
+        errors.append(np.abs(out - _msd_exact(1.0, 100.0, 2.0, 0.1, 0.0, 1.0, 1e-2, 100)).max())
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert all(7.0 < r < 9.0 for r in ratios), (errors, ratios)  # 2^3 = 8
+
+
+def test_rosw_stiff_plant_where_rk4_fails(tmp_path):
+    """Damping eigenvalue -1e4 1/s at h = 1 ms (h*|lambda| = 10): RK4 blows up (fmi2Error,
+    NaN state), ROS34PW2 (L-stable) follows the slow solution."""
+    start = {"force": 1.0}
+    ref = _msd_exact(1.0, 100.0, 1e4, 0.1, 0.0, 1.0, 1e-3, 1000)
+    exact_j = _run_msd(build_fmu(stiff_mass_spring_damper(jacobian="exact"), tmp_path), 1e-3, 1000, start)
+    assert np.abs(exact_j - ref)[10:].max() < 1e-12  # after the unresolved 0.1-ms transient
+    damping_j = _run_msd(build_fmu(stiff_mass_spring_damper(jacobian="damping", name="StiffMSD_d"), tmp_path),
+                         1e-3, 1000, start)
+    assert np.abs(damping_j - ref)[10:].max() < 1e-6
+    log = LogCapture()
+    s, _ = open_slave(build_fmu(stiff_mass_spring_damper(integrator="rk4", name="StiffRK4"), tmp_path), start, log=log)
+    with pytest.raises(FMICallException):
+        for i in range(1000):
+            s.doStep(i * 1e-3, 1e-3)
+    close_slave(s)
+    assert any("NaN/Inf" in m for m in log.messages), log.messages
+
+
+def test_rosw_definition_errors():
+    base = mass_spring_damper()
+    with pytest.raises(DefinitionError, match="needs jacobian_c and solve_c"):
+        replace(base, integrator="ros34pw2")
+    with pytest.raises(DefinitionError, match="only apply to integrator 'ros34pw2'"):
+        replace(base, jacobian_c="DX_x = 0.0;", solve_c="(void)v;")
+    with pytest.raises(DefinitionError, match="integrator must be one of"):
+        replace(base, integrator="euler")
+
+
+def test_step_length_is_canonical(fmu_dir):
+    """libcosim passes H = t_{k+1} - t_k of double time points (e.g. 0.0010000000000000009 for
+    1 ms); the FMU integrates exactly as for H = 1e-3, a genuinely different H still counts."""
+    def states(hs):
+        s, vr = open_slave(fmu_dir / "MassSpringDamper.fmu", {"force": 1.0})
+        t = 0.0
+        for h in hs:
+            s.doStep(t, h)
+            t += h
+        y = s.getReal([vr["position"], vr["velocity"]])
+        close_slave(s)
+        return y
+
+    jitter = [float(np.float64(k + 1) * 1e-3 - np.float64(k) * 1e-3) for k in range(200)]
+    assert len(set(jitter)) > 1 and set(jitter) != {1e-3}
+    assert states([1e-3] * 200) == states(jitter)
+    assert states([1e-3] * 200) != states([1e-3 * (1 + 1e-9)] * 200)
 
 
 # --------------------------------------------------------------------------- FMU state

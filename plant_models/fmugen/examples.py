@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from .definition import PlantDefinition, State, Variable
 
 
@@ -94,6 +96,36 @@ def threshold_error_plant(threshold: float = 1.0, rate: float = 1.0, name: str =
         outputs_c="Y_pos = X_x;",
         internal_step=1e-3,
     )
+
+
+def stiff_mass_spring_damper(m: float = 1.0, k: float = 100.0, c: float = 1e4, x0: float = 0.1,
+                             jacobian: str = "exact", integrator: str = "ros34pw2", internal_step: float = 1e-3,
+                             name: str = "StiffMSD") -> PlantDefinition:
+    """The mass-spring-damper of :func:`mass_spring_damper` integrated by the Rosenbrock-W
+    method (``integrator="ros34pw2"``), with strong damping by default: eigenvalues about
+    -k/c and -c/m (-0.01 and -1e4 1/s), far outside RK4's stability at 1 ms.
+
+    ``jacobian="exact"``: J = [[0, 1], [-k/m, -c/m]]; ``"damping"``: only the damping entry
+    -c/m (an approximate J, which a W-method allows without loss of order).  The workspace
+    holds (I - hg J)^-1 (2x2).  ``integrator="rk4"`` builds the same plant with RK4.
+    """
+    base = mass_spring_damper(m=m, k=k, c=c, x0=x0, internal_step=internal_step, name=name)
+    if integrator == "rk4":
+        return replace(base, description=base.description + " (stiff, RK4)")
+    if jacobian == "exact":
+        j = "const double j10 = -P_k / P_m, j11 = -P_c / P_m, j01 = 1.0;"
+    elif jacobian == "damping":
+        j = "const double j10 = 0.0, j11 = -P_c / P_m, j01 = 0.0;"
+    else:
+        raise ValueError(f"jacobian must be 'exact' or 'damping', got {jacobian!r}")
+    jac = (base.derivatives_c + "\n" + j + "\n"
+           "/* I - hg J = [[1, -hg j01], [-hg j10, 1 - hg j11]] */\n"
+           "const double a = 1.0, b = -hg * j01, cc = -hg * j10, d = 1.0 - hg * j11, det = a * d - b * cc;\n"
+           'if (!(det != 0.0)) PLANT_ERROR("I - h*gamma*J is singular");\n'
+           "w[0] = d / det; w[1] = -b / det; w[2] = -cc / det; w[3] = a / det;")
+    solve = "const double v0 = v[0], v1 = v[1];\nv[0] = w[0] * v0 + w[1] * v1;\nv[1] = w[2] * v0 + w[3] * v1;"
+    return replace(base, description=base.description + f" (stiff, ROS34PW2, {jacobian} Jacobian)",
+                   integrator="ros34pw2", jacobian_c=jac, solve_c=solve, workspace_size=4)
 
 
 EXAMPLES = {"mass_spring_damper": mass_spring_damper, "first_order_lag": first_order_lag}
