@@ -44,8 +44,8 @@ def held_inputs(robot, kind: str) -> dict[str, float]:
     """Inputs (and start values) that keep each FMU moving but bounded."""
     n, c = robot.n_dof, robot.n_cables
     ramp = np.linspace(0.9, 1.1, c)
-    # cable levels under constant tension are unstable (tiny differences grow exponentially),
-    # so they hold the bent reference pose with allocated tensions (hole friction damps)
+    # cable levels under constant tension are unstable (the chain buckles and folds), so they
+    # hold the bent reference pose with allocated tensions (hole friction damps)
     q = np.array(robot.params.reference_motion.q_end)
     hold = robot.allocate(q, robot.inverse_dynamics(q, np.zeros(n), np.zeros(n))).tension
     pose = vec("q0", q)
@@ -143,10 +143,29 @@ print(json.dumps({"t": ex.status().current_time, "y": obs.last_real_values(idx, 
 """
 
 
+def unstable_inputs(robot, kind: str) -> dict[str, float]:
+    """Constant inputs holding unstable equilibria: the cable levels buckle (cables at constant
+    tension compress the chain like a column) and the arm folds, joint-torque falls freely, so
+    any difference between two runs grows.  The importer comparison uses these on purpose."""
+    c = robot.n_cables
+    if kind == "joint_torque":
+        return vec("tau", [0.0] * robot.n_dof)
+    if kind == "ideal_cable":
+        return vec("tension", [robot.t_min] * c)
+    if kind == "motor_cable":
+        return vec("motor_torque", [kt(robot) * robot.t_min] * c)
+    if kind == "split_arm":
+        return vec("cable_payout", [0.0] * c)
+    return held_inputs(robot, kind)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_libcosimpy_matches_fmpy(plant_fmus, robot8, kind, tmp_path):
+    """Same outputs after 1000 steps in two importers, even in unstable scenarios: the FMU
+    integrates with a canonical step length (libcosim passes H = t_{k+1} - t_k of double time
+    points, which differs from fmpy's H = 1e-3 by ~1e-16 and used to grow to 1e-3 rad)."""
     path = plant_fmus[kind]
-    inputs = held_inputs(robot8, kind)
+    inputs = unstable_inputs(robot8, kind)
     s = Slave(path, inputs)
     s.step(1000)
     out_vr = [s.vr[n] for n in s.outputs]
@@ -162,9 +181,67 @@ def test_libcosimpy_matches_fmpy(plant_fmus, robot8, kind, tmp_path):
     res = json.loads(proc.stdout.strip().splitlines()[-1])
     assert res["t"] == 1_000_000_000
     np.testing.assert_allclose(res["y"], ref, rtol=0, atol=1e-9)
+    if "q[1]" in s.vr:  # the scenario really moves (so differences would have grown)
+        q = np.array([ref[out_vr.index(s.vr[f"q[{i + 1}]"])] for i in range(robot8.n_dof)])
+        assert np.abs(q).max() > (1e-2 if kind == "split_arm" else 0.5), q
 
 
 # --------------------------------------------------------------------------- physics
+
+
+# closed-loop 1-s motion of the motor-cable FMU for the integrator accuracy test: quintic joint
+# motion home -> q_end in 0.8 s then hold; motors track the cable-length change by PD on the
+# motor angle around a 50 N feed-forward (cables slip through the holes and stick again:
+# the hole friction is active, in and out of its slip band)
+TRACK_T, TRACK_KP, TRACK_KD, TRACK_TFF = 0.8, 0.05, 7e-4, 50.0
+
+
+@pytest.fixture(scope="session")
+def tracking_references(robot8) -> list[tuple[np.ndarray, np.ndarray]]:
+    q_end = np.array(robot8.params.reference_motion.q_end)
+    L0, out = robot8.cable_lengths(np.zeros(robot8.n_dof)), []
+    for k in range(1000):
+        s = min(k * 1e-3 / TRACK_T, 1.0)
+        q = q_end * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        qd = q_end * (30 * s**2 - 60 * s**3 + 30 * s**4) / TRACK_T
+        out.append(((L0 - robot8.cable_lengths(q)) / kt(robot8), -(robot8.cable_jacobian(q) @ qd) / kt(robot8)))
+    return out
+
+
+def track_motor_cable(path: Path, robot, refs, internal_step: float | None = None) -> np.ndarray:
+    """Rows [q, qd, motor_angle, motor_velocity, cable_tension] at t = 0, 1 ms, ..., 1 s."""
+    s = Slave(path, {"internal_step": internal_step} if internal_step else None)
+    names = [("q", 8), ("qd", 8), ("motor_angle", 12), ("motor_velocity", 12), ("cable_tension", 12)]
+    out_vr = [s.vr[f"{n}[{i + 1}]"] for n, m in names for i in range(m)]
+    tau_vr = [s.vr[f"motor_torque[{i + 1}]"] for i in range(12)]
+    rows = [np.array(s.s.getReal(out_vr))]
+    for th_ref, thd_ref in refs:
+        tau = kt(robot) * TRACK_TFF + TRACK_KP * (th_ref - rows[-1][16:28]) + TRACK_KD * (thd_ref - rows[-1][28:40])
+        s.s.setReal(tau_vr, list(tau))
+        s.step()
+        rows.append(np.array(s.s.getReal(out_vr)))
+    s.close()
+    return np.array(rows)
+
+
+def test_motor_cable_integrator_converges_to_reference(plant_fmus, robot8, tracking_references):
+    """ROS34PW2 at the default internal step (1 ms) against the same FMU at 1e-5 s (whose own
+    error, from 2e-5 s, is < 3e-10 rad) over the closed-loop motion: bounds are 3x the errors
+    measured when the integrator was chosen; halving the step cuts them ~8x (order 3)."""
+    path = plant_fmus["motor_cable"]
+    ref = track_motor_cable(path, robot8, tracking_references, 1e-5)
+    assert np.abs(ref[:, :8]).max() > 0.4 and np.abs(ref[:, 8:16]).max() > 1.0  # it moves
+    blocks = {"q": slice(0, 8), "qd": slice(8, 16), "motor_angle": slice(16, 28),
+              "motor_velocity": slice(28, 40), "cable_tension": slice(40, 52)}
+    measured = {"q": 1.32e-6, "qd": 3.49e-4, "motor_angle": 3.23e-5, "motor_velocity": 4.05e-3,
+                "cable_tension": 2.73e-3}  # rad, rad/s, rad, rad/s, N
+    default = track_motor_cable(path, robot8, tracking_references)
+    half = track_motor_cable(path, robot8, tracking_references, 5e-4)
+    for name, sl in blocks.items():
+        err = np.abs(default[:, sl] - ref[:, sl]).max()
+        err_half = np.abs(half[:, sl] - ref[:, sl]).max()
+        assert err <= 3 * measured[name], (name, err)
+        assert err_half <= err / 4, (name, err, err_half)
 
 
 def test_joint_torque_conserves_energy(plant_fmus, robot8):
