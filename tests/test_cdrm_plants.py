@@ -312,6 +312,26 @@ def test_ideal_cable_holds_bent_pose(plant_fmus, robot8):
     s.close()
 
 
+def test_hold_pose_needs_the_stiff_integrator(robot8, tmp_path):
+    """The held bent pose (tensions 20-140 N, hole friction in its slip band: damping
+    eigenvalues to ~-4600 1/s) at the 1-ms internal step: RK4 goes unstable, the default
+    ROS34PW2 with the analytic friction Jacobian holds (see test_ideal_cable_holds_bent_pose)."""
+    from dataclasses import replace
+
+    from plant_models.cdrm_plant.definitions import ideal_cable
+    from plant_models.fmugen import build_fmu
+
+    defn = ideal_cable(robot8.params)
+    assert defn.integrator == "ros34pw2" and defn.internal_step == 1e-3
+    rk4 = build_fmu(replace(defn, name="cdrm8_ideal_cable_rk4", integrator="rk4", jacobian_c="", solve_c=""), tmp_path)
+    q = np.array(robot8.params.reference_motion.q_end)
+    tension = robot8.allocate(q, robot8.inverse_dynamics(q, np.zeros(8), np.zeros(8))).tension
+    s = Slave(rk4, {**vec("q0", q), **vec("tension", tension)})
+    s.step(300)
+    assert np.abs(s.get("q", 8) - q).max() > 0.1
+    s.close()
+
+
 def test_motor_cable_pretension_at_rest(plant_fmus, robot8):
     hold = {f"motor_torque[{i + 1}]": kt(robot8) * robot8.t_min for i in range(12)}
     s = Slave(plant_fmus["motor_cable"], hold)  # gravity on: at t = 0 exactly t_min
