@@ -327,8 +327,8 @@ def test_hold_pose_needs_the_stiff_integrator(robot8, tmp_path):
     q = np.array(robot8.params.reference_motion.q_end)
     tension = robot8.allocate(q, robot8.inverse_dynamics(q, np.zeros(8), np.zeros(8))).tension
     s = Slave(rk4, {**vec("q0", q), **vec("tension", tension)})
-    s.step(300)
-    assert np.abs(s.get("q", 8) - q).max() > 0.1
+    s.step(1000)
+    assert np.abs(s.get("q", 8) - q).max() > 0.1  # (it grows exponentially: ~2e-3 rad at 0.3 s)
     s.close()
 
 
