@@ -127,31 +127,50 @@ static double cd_acos(double c)
 static void cd_capstan(const double *p, const cd_cables_t *cg, const double *t, double gam[][ND], double phi[][ND])
 {
     const double mu = P_hole_coefficient, vs = P_hole_slip_speed;
+    double e[NC], de[NC], B[NC][NJ], ef[NC][NJ];
+    int need[NC];
+    /* exponents e_c = mu sat(Ld_c / vs) and which cables need their bends */
     for (int c = 0; c < NC; ++c) {
-        const int k = c / 3;
-        if (t != NULL && t[c] == 0.0) continue;
         double s = vs > 0.0 ? cg->Ld[c] / vs : (cg->Ld[c] > 0.0 ? 1.0 : (cg->Ld[c] < 0.0 ? -1.0 : 0.0));
         double dsdv = vs > 0.0 ? 1.0 / vs : 0.0; /* d sat / d Ld inside the band */
         if (s >= 1.0) { s = 1.0; dsdv = 0.0; }
         if (s <= -1.0) { s = -1.0; dsdv = 0.0; }
-        const double e = mu * s, de = mu * dsdv;
-        const int need_bend = e != 0.0 || (phi != NULL && de != 0.0);
+        e[c] = mu * s;
+        de[c] = mu * dsdv;
+        need[c] = (t == NULL || t[c] != 0.0) && (e[c] != 0.0 || (phi != NULL && de[c] != 0.0));
+    }
+    /* bends accumulated from the drum to the distal hole of each crossing (independent acos
+       calls in one loop), then the capstan factors (independent exp calls) */
+    for (int c = 0; c < NC; ++c) {
+        if (!need[c]) continue;
         double bend = 0.0;
+        for (int i = 0; i <= c / 3; ++i) {
+            const double bd = cd_acos(cg->cdist[c][i]), bp = cd_acos(cg->cprox[c][i]);
+            bend += bd;
+            B[c][i] = bend;
+            bend += bp;
+        }
+    }
+    for (int c = 0; c < NC; ++c) {
+        const int k = c / 3;
+        if (need[c] && e[c] != 0.0)
+            for (int i = 0; i <= k; ++i) ef[c][i] = exp(e[c] * B[c][i]);
+        else
+            for (int i = 0; i <= k; ++i) ef[c][i] = 1.0;
+    }
+    for (int c = 0; c < NC; ++c) {
+        const int k = c / 3;
+        if (t != NULL && t[c] == 0.0) continue;
         for (int i = 0; i <= k; ++i) {
-            double ef = 1.0;
-            if (need_bend) {
-                bend += cd_acos(cg->cdist[c][i]);
-                if (e != 0.0) ef = exp(e * bend);
-            }
-            gam[c][2 * i] = ef * cg->ga[c][i];
-            gam[c][2 * i + 1] = ef * cg->gb[c][i];
-            if (phi != NULL) {
-                const double f = de * bend * ef;
+            gam[c][2 * i] = ef[c][i] * cg->ga[c][i];
+            gam[c][2 * i + 1] = ef[c][i] * cg->gb[c][i];
+        }
+        if (phi != NULL)
+            for (int i = 0; i <= k; ++i) {
+                const double f = need[c] ? de[c] * B[c][i] * ef[c][i] : 0.0;
                 phi[c][2 * i] = f * cg->ga[c][i];
                 phi[c][2 * i + 1] = f * cg->gb[c][i];
             }
-            if (need_bend) bend += cd_acos(cg->cprox[c][i]);
-        }
     }
 }
 
@@ -333,36 +352,38 @@ static void cd_terms(const double *p, const double *q, const double *qd, cd_term
     cd_mass_matrix(&ch, st->M);
 }
 
-/* qdd = M^-1 (tau - bias - F_v qd); tau holds the applied (joint or cable) torques.
+/* qdd = M^-1 (tau - bias - F_v qd) by an L D L^T factorisation (Cholesky without square
+   roots); tau holds the applied (joint or cable) torques.
    Returns 0 on success, 1 if M is not positive definite (pivot index in *bad). */
 static int cd_qdd(const double *p, const cd_terms_t *st, const double *qd, const double *tau, double *qdd, int *bad)
 {
-    double M[ND * ND], b[ND], inv[ND];
+    double M[ND * ND], b[ND], inv[ND], y[ND];
     memcpy(M, st->M, sizeof M);
     for (int j = 0; j < ND; ++j) b[j] = tau[j] - st->bias[j] - P_joint_viscous * qd[j];
-    /* Cholesky M = L L^T in place (lower triangle); inv = 1 / diag(L) */
+    /* M = L D L^T in place (unit lower L below the diagonal, D on it); inv = 1 / D.
+       A non-positive pivot D_j means M is not positive definite. */
     for (int j = 0; j < ND; ++j) {
+        double ld[ND]; /* L_jk D_k */
         double s = M[j * ND + j];
-        for (int k = 0; k < j; ++k) s -= M[j * ND + k] * M[j * ND + k];
+        for (int k = 0; k < j; ++k) { ld[k] = M[j * ND + k] * M[k * ND + k]; s -= ld[k] * M[j * ND + k]; }
         if (!(s > 0.0)) { *bad = j; return 1; }
-        const double d = sqrt(s);
-        inv[j] = 1.0 / d;
-        M[j * ND + j] = d;
+        M[j * ND + j] = s;
+        inv[j] = 1.0 / s;
         for (int i = j + 1; i < ND; ++i) {
             double t = M[i * ND + j];
-            for (int k = 0; k < j; ++k) t -= M[i * ND + k] * M[j * ND + k];
+            for (int k = 0; k < j; ++k) t -= M[i * ND + k] * ld[k];
             M[i * ND + j] = t * inv[j];
         }
     }
     for (int i = 0; i < ND; ++i) { /* L y = b */
         double s = b[i];
-        for (int k = 0; k < i; ++k) s -= M[i * ND + k] * qdd[k];
-        qdd[i] = s * inv[i];
+        for (int k = 0; k < i; ++k) s -= M[i * ND + k] * y[k];
+        y[i] = s;
     }
-    for (int i = ND - 1; i >= 0; --i) { /* L^T x = y */
-        double s = qdd[i];
+    for (int i = ND - 1; i >= 0; --i) { /* L^T x = D^-1 y */
+        double s = y[i] * inv[i];
         for (int k = i + 1; k < ND; ++k) s -= M[k * ND + i] * qdd[k];
-        qdd[i] = s * inv[i];
+        qdd[i] = s;
     }
     return 0;
 }
