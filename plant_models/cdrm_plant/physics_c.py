@@ -207,9 +207,12 @@ static void cd_inertia_add(cd_inertia_t *acc, double m, const double c[3], const
 {
     /* R diag(Id) R^T + m (|c|^2 1 - c c^T) */
     const double cc = c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
+    const int rot = Id[0] != 0.0 || Id[1] != 0.0 || Id[2] != 0.0; /* point masses: no rotational part */
     for (int r = 0; r < 3; ++r)
         for (int k = r; k < 3; ++k) {
-            double v = Id[0] * R[3 * r] * R[3 * k] + Id[1] * R[3 * r + 1] * R[3 * k + 1] + Id[2] * R[3 * r + 2] * R[3 * k + 2];
+            double v = rot ? Id[0] * R[3 * r] * R[3 * k] + Id[1] * R[3 * r + 1] * R[3 * k + 1]
+                                 + Id[2] * R[3 * r + 2] * R[3 * k + 2]
+                           : 0.0;
             v += m * ((r == k ? cc : 0.0) - c[r] * c[k]);
             acc->I[3 * r + k] += v;
             if (k != r) acc->I[3 * k + r] += v;
@@ -219,7 +222,7 @@ static void cd_inertia_add(cd_inertia_t *acc, double m, const double c[3], const
 }
 
 /* I * (w, v) = (I_O w + h x v, m v - h x w) */
-static void cd_inertia_apply(const cd_inertia_t *in, const double x[6], double o[6])
+static inline void cd_inertia_apply(const cd_inertia_t *in, const double x[6], double o[6])
 {
     const double *I = in->I, *h = in->h;
     o[0] = I[0] * x[0] + I[1] * x[1] + I[2] * x[2] + h[1] * x[5] - h[2] * x[4];
