@@ -6,13 +6,18 @@ with the controller-side model in ``cdrm_cosim.models``:
 * rigid-body dynamics in body coordinates (Featherstone): the bias forces
   C(q, q̇)q̇ + G(q) by the recursive Newton-Euler algorithm with q̈ = 0 and the base
   accelerating at -g, the joint-space mass matrix M(q) by the composite-rigid-body
-  algorithm, and q̈ = M⁻¹(τ - bias) by a Cholesky factorisation (a non-positive pivot is
-  reported as an error);
+  algorithm, and q̈ = M⁻¹(τ - bias) by an LDLᵀ (square-root-free Cholesky) factorisation
+  (a non-positive pivot is reported as an error);
 * cable forces by virtual work on the segment lengths: every cable crossing of universal
   joint i has length d_i(q_2i-1, q_2i) = |R_i p - b|, the generalised force of a crossing
   carrying tension t_s is -t_s ∂d_i/∂q, and hole friction enters as a capstan factor
   exp(μ β sat(L̇/v_s)) per hole, accumulated from the drum side to the tip side (β the bend
-  angle at the hole, L̇ the cable's dL/dt).
+  angle at the hole, L̇ the cable's dL/dt), so τ = -Σ_c t_c γ_c with state-only capstan
+  gradients γ_c;
+* for the Rosenbrock-W integrator of the cable levels: the analytic block ∂q̈/∂q̇ of the
+  hole friction (through sat inside the slip band), cable damping and joint friction, and
+  (I - hγJ)⁻¹ on the joint velocities; the state-only terms of an evaluation are cached in
+  the FMU workspace between the outputs and the next step's Jacobian.
 
 Indices are 0-based here: joint j = 0..ND-1 (even j pitch about ŷ, odd j yaw about ẑ),
 body j is the body after joint j (even: the cross of universal joint j/2, odd: its link),

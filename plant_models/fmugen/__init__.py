@@ -38,7 +38,19 @@ local declarations are fine) with these parameters in scope::
     derivatives_c: int plant_derivatives(double t, const double *p, const double *u,
                                          const double *x, double *dx, char *msg)
     outputs_c    : int plant_outputs    (double t, const double *p, const double *u,
-                                         const double *x, double *y, double *l, char *msg)
+                                         const double *x, double *y, double *l, double *w,
+                                         char *msg)
+
+and, for ``integrator="ros34pw2"`` only::
+
+    jacobian_c   : int plant_jacobian   (double t, const double *p, const double *u,
+                                         const double *x, double hg, double *dx, double *w,
+                                         char *msg)
+    solve_c      : int plant_solve      (const double *p, const double *w, double *v, char *msg)
+
+``w`` is the plant's per-instance workspace (``workspace_size`` doubles, zeroed at
+instantiation, *not* part of the FMU state: only scratch data and caches that never change
+a result may live there).
 
 ``x`` is pre-loaded with the states' ``start`` values before
 ``initialize_c`` (called at fmi2ExitInitializationMode, and when outputs are
@@ -54,9 +66,18 @@ unless passed (name their parameters ``p``, ``u``, ``x`` ... to reuse the
 macros).
 
 Semantics: inputs are held constant over a communication step; each
-``fmi2DoStep(t, H)`` does ``n = ceil(H/internal_step)`` classical RK4
-substeps of ``h = H/n``, checks all states for NaN/Inf after every substep and
-then evaluates ``outputs_c``.  Outputs are also recomputed on fmi2GetReal after
+``fmi2DoStep(t, H)`` does ``n = ceil(H/internal_step)`` substeps of ``h = H/n``
+with the definition's integrator, checks all states for NaN/Inf after every
+substep and then evaluates ``outputs_c``.  Integrators
+(:mod:`plant_models.fmugen.integrators`): ``"rk4"`` (classical RK4, default) and
+``"ros34pw2"`` (Rosenbrock-W, order 3 for any Jacobian approximation, L-stable):
+per substep ``plant_jacobian`` at the substep start (it returns the first stage's
+derivative ``dx`` and prepares ``w`` so that ``plant_solve`` overwrites a state-sized
+``v`` with ``(I - hg J)^-1 v``, ``hg = h * gamma``, J any approximation of df/dx
+that captures the stiff part), three ``plant_derivatives`` calls and four solves.
+An ``H`` that is a whole number of nanoseconds up to the rounding of two double
+time points (libcosim passes ``t_{k+1} - t_k``) is replaced by that number of ns,
+so all importers integrate identically.  Outputs are also recomputed on fmi2GetReal after
 any input/parameter change.  Fixed parameters are settable until
 fmi2ExitInitializationMode, tunable parameters and inputs any time.
 FMU state get/set/free and (de)serialisation copy time, parameters, inputs,
@@ -72,7 +93,7 @@ from .build import (
     fmu_content_hash,
     generate,
 )
-from .definition import INTERNAL_STEP_NAME, DefinitionError, PlantDefinition, State, Variable
+from .definition import INTEGRATORS, INTERNAL_STEP_NAME, DefinitionError, PlantDefinition, State, Variable
 
 __all__ = [
     "PlantDefinition",
@@ -80,6 +101,7 @@ __all__ = [
     "State",
     "DefinitionError",
     "INTERNAL_STEP_NAME",
+    "INTEGRATORS",
     "build_fmu",
     "generate",
     "fmu_content_hash",
