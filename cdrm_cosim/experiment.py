@@ -107,6 +107,9 @@ class ReportSection:
     converged: float | None = checked(non_negative, default=None)
     convergence_band: float = checked(positive, default=0.02)
     t_min: float | None = None
+    #: a model-vs-plant check: the model's joint torques and the plant's, same time base
+    torque_model: str | None = None
+    torque_plant: str | None = None
 
 
 @dataclass(frozen=True)
@@ -375,7 +378,8 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
             signals.append((block, port, label))
     if spec.report is not None:
         recorded = {f"{label}.{port}" for _block, port, label in signals}
-        wanted = [("report.reference", spec.report.reference)] + [
+        wanted = [("report.reference", spec.report.reference), ("report.torque_model", spec.report.torque_model),
+                  ("report.torque_plant", spec.report.torque_plant)] + [
             (f"report.loops[{i}].{name}", getattr(loop, name))
             for i, loop in enumerate(spec.report.loops)
             for name in ("joint", "tension", "motor_torque", "theta", "infeasible")

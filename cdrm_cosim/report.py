@@ -76,6 +76,18 @@ def convergence_time(table: pd.DataFrame, report: dict) -> float:
     return latest
 
 
+def torque_agreement(run_dir: Path) -> float | None:
+    """Max over the samples after t = 0 of ‖τ_plant − τ_model‖ / ‖τ_model‖ for the report's
+    torque pair."""
+    table, _metadata, report = _load(run_dir)
+    if not report.get("torque_model") or not report.get("torque_plant"):
+        return None
+    later = table["time"].to_numpy() > 0.0  # at t = 0 the plant has applied no input yet
+    model = table[_columns(table, report["torque_model"])].to_numpy()[later]
+    plant = table[_columns(table, report["torque_plant"])].to_numpy()[later]
+    return float((np.linalg.norm(plant - model, axis=1) / np.linalg.norm(model, axis=1)).max())
+
+
 def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
     """The metrics of every loop of one run."""
     table, metadata, report = _load(run_dir)
@@ -178,6 +190,11 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
                    + (f" ({metadata.get('reason')})" if metadata.get("reason") else "")
                    + f", {metadata.get('duration_s')} s simulated in {metadata.get('wall_time_s', 0):.1f} s "
                    f"(real-time factor {_fmt(metadata.get('real_time_factor'), '.1f')}).", ""]
+        agreement = torque_agreement(run_dir)
+        if agreement is not None:
+            section += [f"Model against plant: the plant's joint torques from the model's tensions differ from the "
+                        f"model's inverse-dynamics torques by at most **{100 * agreement:.4f} %** (relative norm over "
+                        f"the joints, every recorded sample).", ""]
         errors = figure_dir / f"{name}_joint_errors.png"
         _figure_errors(table, report, errors)
         section.append(f"![joint errors]({errors.relative_to(out.parent)})")

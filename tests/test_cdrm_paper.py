@@ -47,3 +47,17 @@ def test_report_has_figures_and_the_metrics_table(runs, tmp_path):
         for kind in ("joint_errors", "tension", "theta", "motor_torque"):
             assert f"{run}_{kind}.png" in figures
             assert f"report_figures/{run}_{kind}.png" in text
+
+
+def test_model_validation_torques_agree_within_a_tenth_of_a_percent(tmp_path):
+    """Paper Fig. 9: the plant (its own CRBA/RNEA and virtual-work cable forces) turns the model's
+    tensions into the model's inverse-dynamics torques to 0.1 %; one cable per joint at t_min."""
+    from cdrm_cosim.report import torque_agreement
+
+    experiment = load_experiment(EXPERIMENTS / "cdrm8_model_validation.toml", ["experiment.duration=1.0"])
+    assert run_experiment(experiment, tmp_path / "run", show_progress=False).status == "complete"
+    assert torque_agreement(tmp_path / "run") < 1e-3
+    (metrics,) = loop_metrics(tmp_path / "run")
+    assert metrics.min_tension == pytest.approx(20.0, abs=1e-6)
+    assert metrics.max_error < 5e-3  # the open-loop drift after 1 s, rad
+    assert metrics.infeasible_steps == 0

@@ -106,6 +106,9 @@ def _arm_outputs(n: int, qdd_feedthrough, tension_feedthrough) -> list[Variable]
         Variable("cable_tension", "output", "continuous", "N", description="Applied (drum-side) cable tension, >= 0",
                  size=nc, feedthrough=tension_feedthrough),
         Variable("tip_position", "output", "continuous", "m", description="Tip position in the base frame", size=3),
+        Variable("drive_torque", "output", "continuous", "N.m",
+                 description="Joint torques the drive applies: the cables' by virtual work (the tau input at "
+                             "joint-torque level)", size=nd, feedthrough=tension_feedthrough or qdd_feedthrough),
     ]
 
 
@@ -229,7 +232,7 @@ def joint_torque(params) -> PlantDefinition:
     out = "double tau[ND];\nfor (int i = 0; i < ND; ++i) tau[i] = U_tau(i);\n"
     out += _GEOMETRY_OUT
     out += "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = 0.0;\n"
-    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
+    out += "for (int i = 0; i < ND; ++i) Y_drive_torque(i) = tau[i];\n#define QDD Y_qdd_PTR\n" + _DYNAMICS + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "joint-torque"),
                        f"{params.robot.name} CDRM, joint-torque level: inputs tau, rigid body chain (CRBA + RNEA), "
                        "no cables (cable_tension = 0, cable_length kinematic)",
@@ -275,7 +278,7 @@ def ideal_cable(params) -> PlantDefinition:
            + _DYNAMICS_JAC)
     deriv += "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
-    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
+    out += "for (int i = 0; i < ND; ++i) Y_drive_torque(i) = tau[i];\n#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "ideal-cable"),
                        f"{params.robot.name} CDRM, ideal-cable level: inputs drum-side tensions, rigid cables, "
                        "capstan hole friction, cable forces by virtual work on the segment lengths",
@@ -369,7 +372,7 @@ for (int c = 0; c < NC; ++c) {
     Y_motor_angle(c) = X_motor_angle_state(c);
     Y_motor_velocity(c) = X_motor_velocity_state(c);
 }
-#define QDD Y_qdd_PTR
+for (int i = 0; i < ND; ++i) Y_drive_torque(i) = tau[i];\n#define QDD Y_qdd_PTR
 """ + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "motor-cable"),
                        f"{params.robot.name} CDRM, motor-cable level: inputs motor torques; motors, drums, elastic "
@@ -455,7 +458,7 @@ for (int c = 0; c < NC; ++c) DX_cable_free_length0(c) = 0.0;
     assert "dtdv[c] = cd_elastic_dtdv" in jac
     deriv = common + arm_dx + "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + "for (int c = 0; c < NC; ++c) Y_cable_tension(c) = t[c];\n"
-    out += "#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
+    out += "for (int i = 0; i < ND; ++i) Y_drive_torque(i) = tau[i];\n#define QDD Y_qdd_PTR\n" + _DYNAMICS_MEMO + "#undef QDD\n"
     return _definition(model_name(params.robot.name, "split-arm"),
                        f"{params.robot.name} CDRM split level, arm: manipulator + elastic unilateral cables driven "
                        "by payout position/velocity inputs, pretension t_min at q0, capstan hole friction",
