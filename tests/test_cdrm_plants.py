@@ -312,6 +312,86 @@ def test_ideal_cable_holds_bent_pose(plant_fmus, robot8):
     s.close()
 
 
+_JAC_LIB_C = r"""
+#include "fmugen_fmi2.c"
+int ex_np(void) { return FMUGEN_NP; }
+int ex_nx(void) { return FMUGEN_NX; }
+int ex_nu(void) { return FMUGEN_NU; }
+int ex_nw(void) { return FMUGEN_NW; }
+void ex_start(double *p, double *u) { memcpy(p, fmugen_p_start, sizeof(double) * FMUGEN_NP);
+    memcpy(u, fmugen_u_start, sizeof(double) * (FMUGEN_NU > 0 ? FMUGEN_NU : 1)); }
+int ex_index(unsigned vr) { return (int)fmugen_vrs[vr].offset; }
+int ex_init(const double *p, const double *u, double *x) { char m[FMUGEN_MSG_LEN];
+    memcpy(x, fmugen_x_start, sizeof(double) * FMUGEN_NX); return plant_initialize(0.0, p, u, x, m); }
+int ex_deriv(const double *p, const double *u, const double *x, double *dx) { char m[FMUGEN_MSG_LEN];
+    return plant_derivatives(0.0, p, u, x, dx, m); }
+int ex_jac(const double *p, const double *u, const double *x, double hg, double *dx, double *w) {
+    char m[FMUGEN_MSG_LEN]; return plant_jacobian(0.0, p, u, x, hg, dx, w, m); }
+int ex_solve(const double *p, const double *w, double *v) { char m[FMUGEN_MSG_LEN]; return plant_solve(p, w, v, m); }
+"""
+
+
+@pytest.mark.parametrize("kind", ["ideal_cable", "motor_cable"])
+def test_rosw_jacobian_matches_finite_differences(plant_fmus, robot8, kind, tmp_path):
+    """The analytic d(qdd)/d(qd) behind (I - h*gamma*J)^-1 (hole friction inside the slip
+    band, cable damping, joint friction) equals central differences of the FMU's own
+    derivative at the bent pose with slow joints (every cable in its slip band, Coriolis
+    terms negligible); the friction makes it stiff (eigenvalues below -3000 1/s)."""
+    import ctypes
+
+    src = tmp_path / "src"
+    with zipfile.ZipFile(plant_fmus[kind]) as zf:
+        for name in zf.namelist():
+            if name.startswith("sources/"):
+                zf.extract(name, src)
+    (src / "sources" / "ex.c").write_text(_JAC_LIB_C)
+    lib_path = tmp_path / "ex.so"
+    subprocess.run(["gcc", "-O2", "-fPIC", "-shared", "-std=c99", f"-I{src / 'sources'}", str(src / "sources" / "ex.c"),
+                    "-o", str(lib_path), "-lm"], check=True)
+    lib = ctypes.CDLL(str(lib_path))
+    dp = ctypes.POINTER(ctypes.c_double)
+
+    def ptr(a):
+        return a.ctypes.data_as(dp)
+
+    vr = {v.name: v.valueReference for v in read_model_description(str(plant_fmus[kind])).modelVariables}
+    nx, nw = lib.ex_nx(), lib.ex_nw()
+    p, u = np.zeros(lib.ex_np()), np.zeros(max(lib.ex_nu(), 1))
+    lib.ex_start(ptr(p), ptr(u))
+    q = np.array(robot8.params.reference_motion.q_end)
+    for i in range(8):
+        p[lib.ex_index(vr[f"q0[{i + 1}]"])] = q[i]
+    x = np.zeros(nx)
+    assert lib.ex_init(ptr(p), ptr(u), ptr(x)) == 0
+    if kind == "ideal_cable":
+        t = robot8.allocate(q, robot8.inverse_dynamics(q, np.zeros(8), np.zeros(8))).tension
+        for i in range(12):
+            u[lib.ex_index(vr[f"tension[{i + 1}]"])] = t[i]
+    x[8:16] = np.random.default_rng(3).uniform(-1e-3, 1e-3, 8)  # |dL/dt| ~ 1e-5 m/s < v_s
+    hg, w, dx, f0 = 1e-3 * 0.435866521508459, np.zeros(nw), np.zeros(nx), np.zeros(nx)
+    assert lib.ex_jac(ptr(p), ptr(u), ptr(x), ctypes.c_double(hg), ptr(dx), ptr(w)) == 0
+    assert lib.ex_deriv(ptr(p), ptr(u), ptr(x), ptr(f0)) == 0
+    assert np.array_equal(dx, f0)  # jacobian_c returns the first stage's derivative
+    G = np.zeros((8, 8))
+    for j in range(8):
+        v = np.zeros(nx)
+        v[8 + j] = 1.0
+        assert lib.ex_solve(ptr(p), ptr(w), ptr(v)) == 0
+        assert not v[:8].any() and not v[16:].any()  # J has only the joint-velocity block
+        G[:, j] = v[8:16]
+    J = (np.eye(8) - np.linalg.inv(G)) / hg
+    J_fd, eps = np.zeros((8, 8)), 1e-7
+    for j in range(8):
+        xp, xm, fp, fm = x.copy(), x.copy(), np.zeros(nx), np.zeros(nx)
+        xp[8 + j] += eps
+        xm[8 + j] -= eps
+        lib.ex_deriv(ptr(p), ptr(u), ptr(xp), ptr(fp))
+        lib.ex_deriv(ptr(p), ptr(u), ptr(xm), ptr(fm))
+        J_fd[:, j] = (fp[8:16] - fm[8:16]) / (2 * eps)
+    assert np.abs(J - J_fd).max() <= 1e-5 * np.abs(J_fd).max()  # measured 1.6e-6
+    assert np.linalg.eigvals(J_fd).real.min() < -3000.0
+
+
 def test_hold_pose_needs_the_stiff_integrator(robot8, tmp_path):
     """The held bent pose (tensions 20-140 N, hole friction in its slip band: damping
     eigenvalues to ~-4600 1/s) at the 1-ms internal step: RK4 goes unstable, the default
