@@ -32,34 +32,17 @@ import math
 
 from numba import njit
 
-_JIT = dict(cache=True, fastmath=False, error_model="numpy")
-_INLINE = dict(_JIT, inline="always")
+from cdrm_cosim.models._vec3 import INLINE as _INLINE
+from cdrm_cosim.models._vec3 import JIT as _JIT
+from cdrm_cosim.models._vec3 import add as _add
+from cdrm_cosim.models._vec3 import cross as _cross
+from cdrm_cosim.models._vec3 import scale as _scale
 
 #: dynamic parameters per body, in order (Pinocchio's ``Inertia.toDynamicParameters``)
 BODY_PARAMETERS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 N_BODY = len(BODY_PARAMETERS)
 #: work array columns per body: twist V (6), reference twist V_r (6), reference accel A_r (6), cos, sin
 WORK_COLUMNS = 20
-
-
-@njit(**_INLINE)
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-@njit(**_INLINE)
-def _sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-@njit(**_INLINE)
-def _scale(s, a):
-    return (s * a[0], s * a[1], s * a[2])
-
-
-@njit(**_INLINE)
-def _cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 @njit(**_INLINE)

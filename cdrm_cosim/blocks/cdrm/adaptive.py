@@ -39,31 +39,18 @@ K_D is bounded by the discrete loop (distal apparent inertia ~1e-4 kg·m², K_D�
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.cdrm._nominal import check_robot, nominal_robot
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import ConfigError, ParameterError, checked, non_negative
+from cdrm_cosim.config import ParameterError, checked, non_negative
 from cdrm_cosim.models import cdrm_regressor as reg
 from cdrm_cosim.models import cdrm_regressor_kernels as kernels
-from cdrm_cosim.models.cdrm import CdrmRobot, load_robot
 
 _THETA0 = ("zero", "nominal")
 _PROJECTIONS = ("none", "physical")
-
-
-@lru_cache(maxsize=16)
-def _nominal_robot(name: str) -> CdrmRobot:
-    return load_robot(name)
-
-
-def _check_robot(name: str) -> CdrmRobot:
-    try:
-        return _nominal_robot(name)
-    except ConfigError as err:
-        raise ParameterError("robot", str(err)) from None
 
 
 def _check_count(key: str, values: tuple, allowed: tuple[int, ...]) -> None:
@@ -87,7 +74,7 @@ class AdaptiveController(PythonBlock):
         projection: str = "none"  #: "none" or "physical" (masses, friction ≥ 0)
 
         def __post_init__(self):
-            robot = _check_robot(self.robot)
+            robot = check_robot(self.robot)
             n = robot.n_dof
             _check_count("Lambda", self.Lambda, (1, n))
             _check_count("K_D", self.K_D, (1, n))
@@ -103,7 +90,7 @@ class AdaptiveController(PythonBlock):
 
     def declare_ports(self):
         p = self.params
-        robot = _nominal_robot(p.robot)
+        robot = nominal_robot(p.robot)
         self.robot = robot
         n = self.n_dof = robot.n_dof
         m = self.n_params = reg.n_parameters(n)

@@ -34,31 +34,16 @@ the first joint from the tip whose 3-cable QP failed (the allocator's ``failed_j
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.cdrm._nominal import check_robot, nominal_robot
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import ConfigError, ParameterError
-from cdrm_cosim.models.cdrm import CdrmRobot, load_robot
+from cdrm_cosim.config import ParameterError
 
 _METHODS = ("recursive", "monolithic")
 _POLICIES = ("best_effort", "hold", "raw")
-
-
-@lru_cache(maxsize=16)
-def nominal_robot(name: str) -> CdrmRobot:
-    """The controller's nominal robot model (loaded once per name; read-only use)."""
-    return load_robot(name)
-
-
-def check_robot(name: str) -> CdrmRobot:
-    """Load ``name`` for a ``Parameters.__post_init__``: a bad file is a ParameterError."""
-    try:
-        return nominal_robot(name)
-    except ConfigError as err:
-        raise ParameterError("robot", str(err)) from None
 
 
 @register_block("cdrm_allocator")

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from cdrm_cosim.blocks.base import Port
-from cdrm_cosim.blocks.cdrm.allocator import check_robot, nominal_robot
+from cdrm_cosim.blocks.cdrm._nominal import check_robot, nominal_robot
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.config import checked, non_negative
 

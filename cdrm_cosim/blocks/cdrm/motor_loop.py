@@ -65,7 +65,7 @@ import numpy as np
 from numba import njit
 
 from cdrm_cosim.blocks.base import Port
-from cdrm_cosim.blocks.cdrm.allocator import check_robot, nominal_robot
+from cdrm_cosim.blocks.cdrm._nominal import check_robot, nominal_robot
 from cdrm_cosim.blocks.generic._common import broadcast, element_count
 from cdrm_cosim.config import ParameterError, checked, non_negative, positive
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
