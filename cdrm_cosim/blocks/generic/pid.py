@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numba import njit
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError, broadcast, check_bounds, element_count
@@ -82,27 +83,37 @@ class PID(PythonBlock):
         self.outputs["command"][:] = 0.0
 
     def step(self, t: float, dt: float) -> None:
-        r, y, u = self.inputs["reference"], self.inputs["measurement"], self.outputs["command"]
+        y = self.inputs["measurement"]
         if self._first:
             self._previous[:] = y
             self._first = False
-        error = r - y
-        tf = self._derivative_filter
-        self._derivative[:] = (tf * self._derivative + (y - self._previous)) / (tf + dt)
-        self._previous[:] = y
-        unsaturated = self._kp * error + self._integral - self._kd * self._derivative
-        np.clip(unsaturated, self._lower, self._upper, out=u)
-        increment = dt * self._ki * error
-        mode = self.params.anti_windup
-        if mode == "conditional":
-            winding = ((unsaturated > self._upper) & (increment > 0)) | ((unsaturated < self._lower) & (increment < 0))
-            increment[winding] = 0.0
-        elif mode == "back_calculation":
-            increment += dt * (u - unsaturated) / self.params.tracking_time
-        self._integral += increment
+        _pid_step(
+            self.inputs["reference"], y, self.outputs["command"], self._previous, self._derivative, self._integral,
+            self._kp, self._ki, self._kd, self._derivative_filter, self._lower, self._upper, dt,
+            _ANTI_WINDUP.index(self.params.anti_windup), self.params.tracking_time or 1.0,
+        )
 
     def set_parameter(self, name: str, value) -> None:
         """Change ``kp``, ``ki``, ``kd``, ``lower`` or ``upper`` (scalar or n values) during the run."""
         if name not in ("kp", "ki", "kd", "lower", "upper"):
             super().set_parameter(name, value)
         getattr(self, "_" + name)[:] = value
+
+
+@njit(cache=True)
+def _pid_step(r, y, u, previous, derivative, integral, kp, ki, kd, tf, lower, upper, dt, mode, tracking_time):
+    """One step of the law in :class:`PID`'s docstring, element by element, in place.
+    ``mode`` indexes ``_ANTI_WINDUP``: 0 conditional, 1 back-calculation, 2 none."""
+    for i in range(r.shape[0]):
+        error = r[i] - y[i]
+        derivative[i] = (tf[i] * derivative[i] + (y[i] - previous[i])) / (tf[i] + dt)
+        previous[i] = y[i]
+        unsaturated = kp[i] * error + integral[i] - kd[i] * derivative[i]
+        u[i] = min(max(unsaturated, lower[i]), upper[i])
+        increment = dt * ki[i] * error
+        if mode == 0:
+            if (unsaturated > upper[i] and increment > 0.0) or (unsaturated < lower[i] and increment < 0.0):
+                increment = 0.0
+        elif mode == 1:
+            increment += dt * (u[i] - unsaturated) / tracking_time
+        integral[i] += increment
