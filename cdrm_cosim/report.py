@@ -146,7 +146,8 @@ def _figure_errors(table, report, path: Path) -> None:
     plt.close(fig)
 
 
-def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Path, line: float | None = None) -> bool:
+def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Path, line: float | None = None,
+                     converged_at: float | None = None) -> bool:
     loops = [loop for loop in report["loops"] if loop.get(key)]
     if not loops:
         return False
@@ -154,8 +155,11 @@ def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Pat
     for ax, loop in zip(axes[:, 0], loops):
         for column in _columns(table, loop[key]):
             ax.plot(table["time"], table[column], linewidth=0.8)
+        if converged_at:
+            ax.axvline(converged_at, color="grey", linewidth=0.8, linestyle=":", label=f"θ̂ converged ({converged_at:.2f} s)")
         if line is not None:
             ax.axhline(line, color="red", linewidth=1.0, linestyle="--", label=f"t_min = {line:g} N")
+        if line is not None or converged_at:
             ax.legend(fontsize=8, loc="upper right")
         ax.set_ylabel(ylabel)
         ax.set_title(loop["label"], fontsize=9)
@@ -204,7 +208,7 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
             ("motor_torque", "τ_m [N·m]", "motor torques", None),
         ):
             figure = figure_dir / f"{name}_{key}.png"
-            if _figure_per_loop(table, report, key, ylabel, title, figure, line):
+            if _figure_per_loop(table, report, key, ylabel, title, figure, line, convergence_time(table, report)):
                 section.append(f"![{title}]({figure.relative_to(out.parent)})")
         section.append("")
         sections.append(section)
