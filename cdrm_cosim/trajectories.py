@@ -25,16 +25,25 @@ class QuinticTrajectory:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
         object.__setattr__(self, "start", np.asarray(self.start, dtype=float))
         object.__setattr__(self, "end", np.asarray(self.end, dtype=float))
+        object.__setattr__(self, "_delta", self.end - self.start)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (rad or m), velocity (/s) and acceleration (/s²) at time t (s)."""
+        q, qd, qdd = np.empty_like(self.start), np.empty_like(self.start), np.empty_like(self.start)
+        self.evaluate_into(t, q, qd, qdd)
+        return q, qd, qdd
+
+    def evaluate_into(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+        """:meth:`evaluate` written into caller-owned arrays (no allocation: per-tick use)."""
         sigma = (t - self.t_start) / self.duration
-        delta = self.end - self.start
         if sigma <= 0.0 or sigma >= 1.0:
-            position = self.start if sigma <= 0.0 else self.end
-            return position.copy(), np.zeros_like(delta), np.zeros_like(delta)
+            q[:] = self.start if sigma <= 0.0 else self.end
+            qd[:] = 0.0
+            qdd[:] = 0.0
+            return
         s2 = sigma * sigma
-        shape = s2 * sigma * (10.0 - 15.0 * sigma + 6.0 * s2)
-        rate = 30.0 * s2 * (1.0 - sigma) ** 2 / self.duration
-        curvature = 60.0 * sigma * (1.0 - sigma) * (1.0 - 2.0 * sigma) / self.duration**2
-        return self.start + delta * shape, delta * rate, delta * curvature
+        delta = self._delta
+        np.multiply(delta, s2 * sigma * (10.0 - 15.0 * sigma + 6.0 * s2), out=q)
+        q += self.start
+        np.multiply(delta, 30.0 * s2 * (1.0 - sigma) ** 2 / self.duration, out=qd)
+        np.multiply(delta, 60.0 * sigma * (1.0 - sigma) * (1.0 - 2.0 * sigma) / self.duration**2, out=qdd)

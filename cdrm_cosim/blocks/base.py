@@ -6,7 +6,9 @@ a feed-through flag, and is driven by the same calls:
 
     setup()             after construction, before the run: allocate, open files, load FMUs
     initialize(t0)      set the initial state; outputs valid at t0 afterwards
-    (inputs written)    the orchestrator writes ``block.inputs[name][:]`` before each step
+    (inputs written)    the orchestrator writes ``block.inputs[name][:]`` before each step (or,
+                        for blocks with ``alias_inputs``, makes the input the source's array);
+                        blocks never write into their inputs
     step(t, dt)         inputs hold values at t; afterwards the outputs hold
                           - feed-through blocks: the values at t (computed from the inputs at t),
                           - other blocks (FMUs, delays): the values at t + dt;
@@ -59,6 +61,9 @@ class Block(ABC):
 
     #: outputs at t depend on inputs at t (decides the evaluation order within a tick)
     feedthrough: bool = True
+    #: the orchestrator may replace a connected input array by the source's published array
+    #: (no copy per tick); true for blocks that only read ``self.inputs[name]`` in ``step``
+    alias_inputs: bool = False
 
     def __init__(self, name: str, period_ns: int):
         if period_ns <= 0:

@@ -53,6 +53,7 @@ class PythonBlock(Block):
 
     type_name: ClassVar[str] = ""
     Parameters: ClassVar[type]
+    alias_inputs = True  # Python blocks look their inputs up in ``self.inputs`` at every step
 
     def __init__(self, name: str, period_ns: int, params: Any):
         super().__init__(name, period_ns)

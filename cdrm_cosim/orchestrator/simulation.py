@@ -85,9 +85,14 @@ class Simulation:
             name: [] for name in self.blocks
         }
         for c in self.connections:
+            target = self.blocks[c.target]
+            published = self.signals[(c.source, c.source_port)]
+            if target.feedthrough and target.alias_inputs:
+                # a feed-through block reads published values only: its input *is* that array
+                target.inputs[c.target_port] = published
+                continue
             self._reads[c.target].append(
-                (self.blocks[c.target].inputs[c.target_port], self.signals[(c.source, c.source_port)],
-                 self.blocks[c.source].outputs[c.source_port], c.source)
+                (target.inputs[c.target_port], published, self.blocks[c.source].outputs[c.source_port], c.source)
             )
 
     def signal(self, block: str, port: str) -> np.ndarray:

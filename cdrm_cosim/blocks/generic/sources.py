@@ -82,7 +82,7 @@ class QuinticSource(_Source):
         self._trajectory = QuinticTrajectory(broadcast(p.start, n), broadcast(p.end, n), p.duration, p.t_start)
 
     def _evaluate(self, t, q, qd, qdd):
-        q[:], qd[:], qdd[:] = self._trajectory.evaluate(t)
+        self._trajectory.evaluate_into(t, q, qd, qdd)
 
 
 @register_block("exponential")
