@@ -195,6 +195,22 @@ def cable_jacobian(q, n_joints, disc_offset, hole_y, hole_z):
     return jac
 
 
+@njit(**_INLINE)
+def _bend_angle(cosine):
+    """acos(cosine) (rad). Cable bends are mostly small: for 1 - cos ≤ 0.02 the series
+    acos(1 - y) = √(2y) Σ a_n (y/2)^n, a_n = (2n)! / (4^n (n!)² (2n+1)), to n = 7 (relative
+    error < 1e-16 there) costs a third of libm's acos."""
+    y = 1.0 - cosine
+    if y > 0.02:
+        return math.acos(max(-1.0, cosine))
+    if y <= 0.0:
+        return 0.0
+    z = 0.5 * y
+    series = 1.0 + z * (1.0 / 6.0 + z * (3.0 / 40.0 + z * (5.0 / 112.0 + z * (35.0 / 1152.0 + z * (
+        63.0 / 2816.0 + z * (231.0 / 13312.0 + z * (143.0 / 10240.0)))))))
+    return math.sqrt(2.0 * y) * series
+
+
 @njit(**_JIT)
 def segment_torque_matrix(q, qd, friction, slip_speed, n_joints, disc_offset, hole_y, hole_z):
     """The wrench route reduced to one force per crossing, for the allocator (fast path).
@@ -203,7 +219,8 @@ def segment_torque_matrix(q, qd, friction, slip_speed, n_joints, disc_offset, ho
     (each straight segment pulls its two ends equally and oppositely along one line) except
     the pull of the segment crossing joint i on link i's proximal hole. Its moment about
     joint i's axes is -T_i ∂d_i/∂q, with T_i the segment tension after the capstan factors
-    exp(μ β sat(L̇/v_s)) of the holes between the drum and that crossing, L̇ = J_L q̇.
+    exp(μ β sat(L̇/v_s)) of the holes between the drum and that crossing, L̇ = J_L q̇ (the
+    factors of the two holes between consecutive crossings are applied as one).
     Returns (2N, 3N) joint torque per unit drum tension; equal to ``cable_torque_matrix``.
     """
     geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
@@ -216,13 +233,13 @@ def segment_torque_matrix(q, qd, friction, slip_speed, n_joints, disc_offset, ho
             for i in range(k):
                 velocity += geometry[1, c, i] * qd[2 * i] + geometry[2, c, i] * qd[2 * i + 1]
             slide_sign = min(1.0, max(-1.0, velocity / slip_speed))
-        bend_total = 0.0
+        rate = friction * slide_sign  # capstan exponent per radian of bend
+        pending = 0.0  # bend at the proximal hole of the previous link, not yet applied
         segment_tension = 1.0
         for i in range(k):
-            if slide_sign != 0.0:
-                bend_total += math.acos(min(1.0, max(-1.0, geometry[3, c, i])))
-                segment_tension = math.exp(friction * slide_sign * bend_total)
-                bend_total += math.acos(min(1.0, max(-1.0, geometry[4, c, i])))
+            if rate != 0.0:
+                segment_tension *= math.exp(rate * (pending + _bend_angle(geometry[3, c, i])))
+                pending = _bend_angle(geometry[4, c, i])
             matrix[2 * i, c] = -segment_tension * geometry[1, c, i]
             matrix[2 * i + 1, c] = -segment_tension * geometry[2, c, i]
     return matrix
