@@ -3,12 +3,15 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from cdrm_cosim.models import cdrm
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 
 
 def _cli(*args, **kwargs):
@@ -64,3 +67,34 @@ def test_bad_flags_are_one_line_errors(args, fragment):
     assert done.returncode == 2
     assert fragment in done.stderr
     assert done.stderr.strip().count("\n") == 0 and "Traceback" not in done.stderr
+
+
+def test_list_names_robots_plants_blocks_and_experiments():
+    done = _cli("list")
+    assert done.returncode == 0
+    for item in ("cdrm8", "examples/mass_spring_damper", "cdrm_adaptive", "pid", "experiments/cdrm8_payload.toml"):
+        assert item in done.stdout
+
+
+def test_plot_and_report_refuse_a_directory_that_is_not_a_run(tmp_path):
+    for args in (["plot", str(tmp_path)], ["report", str(tmp_path), "--out", str(tmp_path / "r.md")]):
+        done = _cli(*args)
+        assert done.returncode == 2
+        assert "not a run directory" in done.stderr and done.stderr.strip().count("\n") == 0
+
+
+def test_plot_redraws_the_figures_of_a_run(tmp_path):
+    run = tmp_path / "run"
+    assert _cli("run", str(EXPERIMENTS / "pid_mass_spring.toml"), "--out", str(run), "--no-figures",
+                "--set", "experiment.duration=0.2").returncode == 0
+    done = _cli("plot", str(run))
+    assert done.returncode == 0
+    assert {p.name for p in run.glob("*.png")} == {"reference.png", "controller.png", "plant.png"}
+
+
+@pytest.mark.parametrize("args", [["inverse-dynamics", "--calls", "20", "--robots", "cdrm8"],
+                                  ["orchestrator", "--seconds", "0.05", "--repeat", "1"],
+                                  ["fmus", "--help"]])
+def test_benchmarks_run(args):
+    done = _cli("bench", *args)
+    assert done.returncode == 0, done.stderr
