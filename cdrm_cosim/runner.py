@@ -65,6 +65,19 @@ def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str]]:
     return header, units
 
 
+class _SteppingClock:
+    """Wall time from the second recorded tick on: excludes setup and the first tick, where
+    compiled code is loaded (or compiled on a fresh install)."""
+
+    def __init__(self) -> None:
+        self.start_ns: int | None = None
+        self.start_wall = 0.0
+
+    def observe(self, t_ns: int) -> None:
+        if self.start_ns is None and t_ns > 0:
+            self.start_ns, self.start_wall = t_ns, time.perf_counter()
+
+
 @dataclass
 class RunOutcome:
     status: str  # complete | failed | interrupted
@@ -122,11 +135,12 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
                 bar.update((t_ns - shown[0]) / 1e9)
                 shown[0] = t_ns
 
+        clock = _SteppingClock()
         if experiment.spec.experiment.profile:
             simulation.enable_profiling()
         try:
             simulation.setup(0.0)
-            simulation.run(experiment.duration_ns, [recorder], progress)
+            simulation.run(experiment.duration_ns, [recorder, clock], progress)
         except FmuError as err:
             status, reason = "failed", str(err)
         except KeyboardInterrupt:
@@ -137,7 +151,8 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
             stop.restore()
             bar.close()
             simulation.terminate()
-    wall = time.perf_counter() - start
+    end = time.perf_counter()
+    wall = end - start
     if status != "complete":
         failed_at = None if recorder.last_time_ns is None else recorder.last_time_ns / 1e9
     simulated = (recorder.last_time_ns or 0) / 1e9
@@ -154,7 +169,10 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         "coupling": simulation.coupling,
         "seed": experiment.spec.experiment.seed,
         "wall_time_s": wall,
-        "real_time_factor": simulated / wall if wall > 0 else None,
+        # simulated over wall time while stepping (setup and the first tick excluded)
+        "real_time_factor": (simulated - clock.start_ns / 1e9) / (end - clock.start_wall)
+        if clock.start_ns is not None and simulated * 1e9 > clock.start_ns else None,
+        "real_time_factor_overall": simulated / wall if wall > 0 else None,
         "block_step_times": simulation.step_times() or None,
         "units": units,
         "blocks": {name: block.describe() for name, block in simulation.blocks.items()},
