@@ -353,19 +353,7 @@ for (int c = 0; c < NC; ++c) {
         "X_motor_velocity_state(c));\n", "X_motor_velocity_state(c));\n    dtdv[c] = cd_elastic_dtdv(p, lam, t[c]);\n")
         + _TENSION_FORCES_JAC + motor_dx + _DYNAMICS_JAC)
     assert "dtdv[c] = cd_elastic_dtdv" in jac
-    deriv = common + """\
-for (int i = 0; i < ND; ++i) DX_joint_angle(i) = X_joint_velocity(i);
-for (int c = 0; c < NC; ++c) {
-    double tm = U_motor_torque(c);
-    if (!isfinite(tm)) PLANT_ERROR("motor_torque[%d] is not finite", c + 1);
-    if (tm > P_motor_torque_max) tm = P_motor_torque_max;
-    if (tm < -P_motor_torque_max) tm = -P_motor_torque_max;
-    DX_motor_angle_state(c) = X_motor_velocity_state(c);
-    DX_motor_velocity_state(c) = (tm - P_motor_damping * X_motor_velocity_state(c) - kt * t[c]) / P_motor_inertia;
-    DX_cable_free_length0(c) = 0.0;
-}
-#define QDD DX_joint_velocity_PTR
-""" + _DYNAMICS + "#undef QDD\n"
+    deriv = common + motor_dx + "#define QDD DX_joint_velocity_PTR\n" + _DYNAMICS + "#undef QDD\n"
     out = common + _GEOMETRY_OUT + """\
 for (int c = 0; c < NC; ++c) {
     Y_cable_tension(c) = t[c];
