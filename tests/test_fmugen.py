@@ -230,28 +230,33 @@ def _run_msd(path, H, n, start):
     return np.array(out)
 
 
+@pytest.mark.parametrize("integrator, order", [("ros34pw2", 3), ("ros2", 2)])
 @pytest.mark.parametrize("jacobian", ["exact", "damping"])
-def test_rosw_is_third_order_for_any_jacobian(tmp_path, jacobian):
-    """ROS34PW2 is a W-method: order 3 with the exact J and with an approximate one (here
-    only the damping entry), measured against the exact solution at three internal steps."""
+def test_rosw_order_holds_for_any_jacobian(tmp_path, jacobian, integrator, order):
+    """ROS34PW2 and ROS2 are W-methods: their order (3, 2) holds with the exact J and with an
+    approximate one (here only the damping entry), measured against the exact solution at
+    three internal steps."""
     errors = []
     for h in (1e-2, 5e-3, 2.5e-3):
-        defn = stiff_mass_spring_damper(c=2.0, jacobian=jacobian, internal_step=h, name=f"Msd{int(h * 1e4)}")
+        defn = stiff_mass_spring_damper(c=2.0, jacobian=jacobian, internal_step=h, integrator=integrator,
+                                        name=f"Msd{integrator}{int(h * 1e4)}")
         out = _run_msd(build_fmu(defn, tmp_path), 1e-2, 100, {"force": 1.0})
         errors.append(np.abs(out - _msd_exact(1.0, 100.0, 2.0, 0.1, 0.0, 1.0, 1e-2, 100)).max())
-    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
-    assert all(7.0 < r < 9.0 for r in ratios), (errors, ratios)  # 2^3 = 8
+    ratios = np.array([errors[0] / errors[1], errors[1] / errors[2]])
+    assert np.all(np.abs(np.log2(ratios) - order) < 0.2), (errors, ratios)
 
 
-def test_rosw_stiff_plant_where_rk4_fails(tmp_path):
+@pytest.mark.parametrize("integrator", ["ros34pw2", "ros2"])
+def test_rosw_stiff_plant_where_rk4_fails(tmp_path, integrator):
     """Damping eigenvalue -1e4 1/s at h = 1 ms (h*|lambda| = 10): RK4 blows up (fmi2Error,
-    NaN state), ROS34PW2 (L-stable) follows the slow solution."""
+    NaN state), ROS34PW2 and ROS2 (L-stable) follow the slow solution."""
     start = {"force": 1.0}
     ref = _msd_exact(1.0, 100.0, 1e4, 0.1, 0.0, 1.0, 1e-3, 1000)
-    exact_j = _run_msd(build_fmu(stiff_mass_spring_damper(jacobian="exact"), tmp_path), 1e-3, 1000, start)
+    exact = stiff_mass_spring_damper(jacobian="exact", integrator=integrator, name=f"StiffMSD_{integrator}")
+    exact_j = _run_msd(build_fmu(exact, tmp_path), 1e-3, 1000, start)
     assert np.abs(exact_j - ref)[10:].max() < 1e-12  # after the unresolved 0.1-ms transient
-    damping_j = _run_msd(build_fmu(stiff_mass_spring_damper(jacobian="damping", name="StiffMSD_d"), tmp_path),
-                         1e-3, 1000, start)
+    damping = stiff_mass_spring_damper(jacobian="damping", integrator=integrator, name=f"StiffMSD_d{integrator}")
+    damping_j = _run_msd(build_fmu(damping, tmp_path), 1e-3, 1000, start)
     assert np.abs(damping_j - ref)[10:].max() < 1e-6
     log = LogCapture()
     s, _ = open_slave(build_fmu(stiff_mass_spring_damper(integrator="rk4", name="StiffRK4"), tmp_path), start, log=log)
@@ -266,7 +271,7 @@ def test_rosw_definition_errors():
     base = mass_spring_damper()
     with pytest.raises(DefinitionError, match="needs jacobian_c and solve_c"):
         replace(base, integrator="ros34pw2")
-    with pytest.raises(DefinitionError, match="only apply to integrator 'ros34pw2'"):
+    with pytest.raises(DefinitionError, match="only apply to the Rosenbrock-W integrators"):
         replace(base, jacobian_c="DX_x = 0.0;", solve_c="(void)v;")
     with pytest.raises(DefinitionError, match="integrator must be one of"):
         replace(base, integrator="euler")

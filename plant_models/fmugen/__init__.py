@@ -41,7 +41,7 @@ local declarations are fine) with these parameters in scope::
                                          const double *x, double *y, double *l, double *w,
                                          char *msg)
 
-and, for ``integrator="ros34pw2"`` only::
+and, for the Rosenbrock-W integrators (``"ros34pw2"``, ``"ros2"``) only::
 
     jacobian_c   : int plant_jacobian   (double t, const double *p, const double *u,
                                          const double *x, double hg, double *dx, double *w,
@@ -69,12 +69,15 @@ Semantics: inputs are held constant over a communication step; each
 ``fmi2DoStep(t, H)`` does ``n = ceil(H/internal_step)`` substeps of ``h = H/n``
 with the definition's integrator, checks all states for NaN/Inf after every
 substep and then evaluates ``outputs_c``.  Integrators
-(:mod:`plant_models.fmugen.integrators`): ``"rk4"`` (classical RK4, default) and
-``"ros34pw2"`` (Rosenbrock-W, order 3 for any Jacobian approximation, L-stable):
+(:mod:`plant_models.fmugen.integrators`): ``"rk4"`` (classical RK4, default),
+``"ros34pw2"`` (Rosenbrock-W, order 3 for any Jacobian approximation, L-stable) and
+``"ros2"`` (Rosenbrock-W, order 2 for any J, L-stable, two stages: one derivative
+evaluation and two solves fewer than ROS34PW2):
 per substep ``plant_jacobian`` at the substep start (it returns the first stage's
 derivative ``dx`` and prepares ``w`` so that ``plant_solve`` overwrites a state-sized
 ``v`` with ``(I - hg J)^-1 v``, ``hg = h * gamma``, J any approximation of df/dx
-that captures the stiff part), three ``plant_derivatives`` calls and four solves.
+that captures the stiff part), then ``plant_derivatives`` for each further stage and
+one solve per stage (ROS34PW2: 3 and 4, ROS2: 1 and 2).
 An ``H`` that is a whole number of nanoseconds up to the rounding of two double
 time points (libcosim passes ``t_{k+1} - t_k``) is replaced by that number of ns,
 so all importers integrate identically.  Outputs are also recomputed on fmi2GetReal after

@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib import resources
 
 from .definition import PlantDefinition
-from .integrators import ros34pw2_c
+from .integrators import ROSENBROCK, rosenbrock_c
 from .model_description import GUID_PLACEHOLDER, Layout
 
 MAGIC_PLACEHOLDER = "@@FMUGEN_MAGIC@@"
@@ -125,10 +125,10 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
     w.add("    {")
     w.snippet("outputs_c", defn.outputs_c)
     w.add("    }\n    return 0;\n}\n")
-    if defn.integrator == "ros34pw2":
+    if defn.integrator in ROSENBROCK:
         w.add("/* ---- Rosenbrock-W integrator: coefficients, Jacobian preparation and solve ---- */")
         w.add("#define FMUGEN_ROSW 1")
-        w.add(ros34pw2_c())
+        w.add(rosenbrock_c(defn.integrator))
         w.add("static int plant_jacobian(double t, const double *p, const double *u, const double *x, double hg, "
               "double *dx, double *w, char *msg)\n{")
         w.add(f"    {unused} (void)hg; (void)dx; (void)w;")

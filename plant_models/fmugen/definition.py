@@ -14,6 +14,7 @@ import re
 from dataclasses import dataclass, replace
 from typing import Literal, Sequence
 
+from .integrators import ROSENBROCK
 from .units import parse_unit
 
 Causality = Literal["parameter", "input", "output", "local"]
@@ -31,7 +32,9 @@ _C_KEYWORDS = {
 INTERNAL_STEP_NAME = "internal_step"
 
 #: Fixed-step integrators of ``fmi2DoStep`` (see :mod:`plant_models.fmugen.integrators`).
-INTEGRATORS = ("rk4", "ros34pw2")
+#: The linearly implicit ones (Rosenbrock-W) need ``jacobian_c`` and ``solve_c``.
+ROSENBROCK_INTEGRATORS = tuple(ROSENBROCK)
+INTEGRATORS = ("rk4",) + ROSENBROCK_INTEGRATORS
 
 _ALLOWED = {
     "parameter": {"fixed", "tunable"},
@@ -182,19 +185,21 @@ class PlantDefinition:
             the three functions above.  Optional.
         internal_step: default of the ``internal_step`` FMU parameter (s),
             the maximum integrator substep length.
-        integrator: ``"rk4"`` (classical explicit Runge-Kutta, default) or
+        integrator: ``"rk4"`` (classical explicit Runge-Kutta, default),
             ``"ros34pw2"`` (linearly implicit Rosenbrock-W method of order 3,
-            L-stable, for stiff plants; needs ``jacobian_c`` and ``solve_c``).
-        jacobian_c: ``ros34pw2`` only: body of ``int plant_jacobian(double t,
+            L-stable, for stiff plants) or ``"ros2"`` (Rosenbrock-W, order 2,
+            L-stable, half the cost per substep); the Rosenbrock-W methods need
+            ``jacobian_c`` and ``solve_c``.
+        jacobian_c: Rosenbrock-W only: body of ``int plant_jacobian(double t,
             const double *p, const double *u, const double *x, double hg,
             double *dx, double *w, char *msg)``, called once per substep at its
             start.  It must assign every ``DX_*`` exactly as ``derivatives_c``
             would (it is the first stage's evaluation, so work can be shared),
             and prepare the workspace ``w`` so that ``solve_c`` can apply
             ``(I - hg*J)^-1`` for some approximation ``J`` of the state Jacobian
-            ``df/dx`` at ``x`` (any ``J`` keeps the method's order 3; ``J``
+            ``df/dx`` at ``x`` (any ``J`` keeps the method's order; ``J``
             should capture the stiff part, e.g. only a velocity block).
-        solve_c: ``ros34pw2`` only: body of ``int plant_solve(const double *p,
+        solve_c: Rosenbrock-W only: body of ``int plant_solve(const double *p,
             const double *w, double *v, char *msg)``: overwrite the state-sized
             vector ``v`` with ``(I - hg*J)^-1 v``.
         workspace_size: number of doubles of the per-instance workspace ``w``
@@ -236,11 +241,12 @@ class PlantDefinition:
             raise DefinitionError(f"{self.name}: at least one state is required")
         if self.integrator not in INTEGRATORS:
             raise DefinitionError(f"{self.name}: integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
-        if self.integrator == "ros34pw2":
+        if self.integrator in ROSENBROCK_INTEGRATORS:
             if not (self.jacobian_c.strip() and self.solve_c.strip()):
-                raise DefinitionError(f"{self.name}: integrator 'ros34pw2' needs jacobian_c and solve_c")
+                raise DefinitionError(f"{self.name}: integrator {self.integrator!r} needs jacobian_c and solve_c")
         elif self.jacobian_c.strip() or self.solve_c.strip():
-            raise DefinitionError(f"{self.name}: jacobian_c/solve_c only apply to integrator 'ros34pw2'")
+            raise DefinitionError(f"{self.name}: jacobian_c/solve_c only apply to the Rosenbrock-W integrators "
+                                  f"{ROSENBROCK_INTEGRATORS}")
         if not isinstance(self.workspace_size, int) or self.workspace_size < 0:
             raise DefinitionError(f"{self.name}: workspace_size must be an int >= 0")
         if not self.derivatives_c.strip():

@@ -101,8 +101,8 @@ def threshold_error_plant(threshold: float = 1.0, rate: float = 1.0, name: str =
 def stiff_mass_spring_damper(m: float = 1.0, k: float = 100.0, c: float = 1e4, x0: float = 0.1,
                              jacobian: str = "exact", integrator: str = "ros34pw2", internal_step: float = 1e-3,
                              name: str = "StiffMSD") -> PlantDefinition:
-    """The mass-spring-damper of :func:`mass_spring_damper` integrated by the Rosenbrock-W
-    method (``integrator="ros34pw2"``), with strong damping by default: eigenvalues about
+    """The mass-spring-damper of :func:`mass_spring_damper` integrated by a Rosenbrock-W
+    method (``integrator="ros34pw2"`` or ``"ros2"``), with strong damping by default: eigenvalues about
     -k/c and -c/m (-0.01 and -1e4 1/s), far outside RK4's stability at 1 ms.
 
     ``jacobian="exact"``: J = [[0, 1], [-k/m, -c/m]]; ``"damping"``: only the damping entry
@@ -124,8 +124,8 @@ def stiff_mass_spring_damper(m: float = 1.0, k: float = 100.0, c: float = 1e4, x
            'if (!(det != 0.0)) PLANT_ERROR("I - h*gamma*J is singular");\n'
            "w[0] = d / det; w[1] = -b / det; w[2] = -cc / det; w[3] = a / det;")
     solve = "const double v0 = v[0], v1 = v[1];\nv[0] = w[0] * v0 + w[1] * v1;\nv[1] = w[2] * v0 + w[3] * v1;"
-    return replace(base, description=base.description + f" (stiff, ROS34PW2, {jacobian} Jacobian)",
-                   integrator="ros34pw2", jacobian_c=jac, solve_c=solve, workspace_size=4)
+    return replace(base, description=base.description + f" (stiff, {integrator.upper()}, {jacobian} Jacobian)",
+                   integrator=integrator, jacobian_c=jac, solve_c=solve, workspace_size=4)
 
 
 EXAMPLES = {"mass_spring_damper": mass_spring_damper, "first_order_lag": first_order_lag}

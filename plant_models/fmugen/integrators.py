@@ -18,6 +18,17 @@
     with A = alpha Gamma^-1, C = diag(1/gamma) - Gamma^-1, M = b Gamma^-1.  The time
     derivative df/dt is not used: the autonomised system's Jacobian approximation has a
     zero time column, which a W-method allows without loss of order.
+
+``ros2``
+    Rosenbrock-W method ROS2 of Verwer, Spee, Blom & Hundsdorfer (SIAM J. Sci. Comput. 20
+    (1999) 1456-1480), gamma = 1 + 1/sqrt(2): 2 stages, order 2 for any J, L-stable. Per
+    substep one ``plant_jacobian`` call, one more derivative evaluation and two solves::
+
+        (I - h*g*J) k1 = h f(x),   (I - h*g*J) k2 = h f(x + k1) - 2 k1,
+        x_new = x + 3/2 k1 + 1/2 k2
+
+    which is the transformed form above with U_i = g k_i.  About half the cost of a
+    ROS34PW2 substep; the choice for short communication steps where order 3 buys little.
 """
 
 from __future__ import annotations
@@ -51,22 +62,40 @@ def ros34pw2() -> dict:
     }
 
 
-def ros34pw2_c() -> str:
-    """C declarations of the ROS34PW2 coefficients for ``fmugen_plant.h``."""
-    co = ros34pw2()
+def ros2() -> dict:
+    """Transformed coefficients of ROS2 (same keys as :func:`ros34pw2`)."""
+    g = 1.0 + 1.0 / np.sqrt(2.0)
+    return {
+        "stages": 2,
+        "gamma": g,
+        "A": np.array([[0.0, 0.0], [1.0 / g, 0.0]]),
+        "C": np.array([[0.0, 0.0], [-2.0 / g, 0.0]]),
+        "M": np.array([1.5 / g, 0.5 / g]),
+        "alpha": np.array([0.0, 1.0]),
+    }
+
+
+#: The Rosenbrock-W integrators by name: their transformed coefficients.
+ROSENBROCK = {"ros34pw2": ros34pw2, "ros2": ros2}
+
+
+def rosenbrock_c(name: str) -> str:
+    """C declarations of a Rosenbrock-W method's coefficients for ``fmugen_plant.h``."""
+    co = ROSENBROCK[name]()
+    s = co["stages"]
 
     def arr(v) -> str:
         return "{" + ", ".join(repr(float(x)) for x in np.ravel(v)) + "}"
 
     return "\n".join([
-        "/* ROS34PW2 (Rang & Angermann 2005), transformed coefficients (Hairer & Wanner IV.7) */",
-        f"#define FMUGEN_ROSW_STAGES {co['stages']}",
-        f"static const double fmugen_rw_gamma = {co['gamma']!r};",
-        f"static const double fmugen_rw_a[16] = {arr(co['A'])};",
-        f"static const double fmugen_rw_c[16] = {arr(co['C'])};",
-        f"static const double fmugen_rw_m[4] = {arr(co['M'])};",
-        f"static const double fmugen_rw_alpha[4] = {arr(co['alpha'])};",
+        f"/* {name.upper()}, transformed coefficients (Hairer & Wanner IV.7) */",
+        f"#define FMUGEN_ROSW_STAGES {s}",
+        f"static const double fmugen_rw_gamma = {float(co['gamma'])!r};",
+        f"static const double fmugen_rw_a[{s * s}] = {arr(co['A'])};",
+        f"static const double fmugen_rw_c[{s * s}] = {arr(co['C'])};",
+        f"static const double fmugen_rw_m[{s}] = {arr(co['M'])};",
+        f"static const double fmugen_rw_alpha[{s}] = {arr(co['alpha'])};",
     ])
 
 
-__all__ = ["ros34pw2", "ros34pw2_c"]
+__all__ = ["ROSENBROCK", "ros2", "ros34pw2", "rosenbrock_c"]

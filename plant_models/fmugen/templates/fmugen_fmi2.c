@@ -541,7 +541,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         const double t = t0 + (double)k * h;
         double *x = c->d.x;
 #ifdef FMUGEN_ROSW
-        /* ROS34PW2 in transformed variables: (I - h g J) U_s = h g (f(x + sum A U) + sum C U / h) */
+        /* Rosenbrock-W (ROS34PW2 or ROS2) in transformed variables: (I - h g J) U_s = h g (f(x + sum A U) + sum C U / h) */
         const double hg = h * fmugen_rw_gamma;
         int s, j;
         c->msg[0] = '\0';
@@ -554,7 +554,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
             if (s > 0) {
                 memcpy(c->xt, x, sizeof(double) * FMUGEN_NX);
                 for (j = 0; j < s; ++j) {
-                    const double a = fmugen_rw_a[4 * s + j], *Uj = c->rw_u[j];
+                    const double a = fmugen_rw_a[FMUGEN_ROSW_STAGES * s + j], *Uj = c->rw_u[j];
                     for (i = 0; i < FMUGEN_NX; ++i) c->xt[i] += a * Uj[i];
                 }
                 if (fmugen_deriv(c, t + fmugen_rw_alpha[s] * h, c->xt, c->k1)) {
@@ -564,7 +564,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
             }
             for (i = 0; i < FMUGEN_NX; ++i) U[i] = hg * c->k1[i];
             for (j = 0; j < s; ++j) {
-                const double cc = hg * fmugen_rw_c[4 * s + j] / h, *Uj = c->rw_u[j];
+                const double cc = hg * fmugen_rw_c[FMUGEN_ROSW_STAGES * s + j] / h, *Uj = c->rw_u[j];
                 for (i = 0; i < FMUGEN_NX; ++i) U[i] += cc * Uj[i];
             }
             c->msg[0] = '\0';
