@@ -28,7 +28,8 @@ from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml_extending
-from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, seconds_to_ns
+from cdrm_cosim.orchestrator.parts import independent_parts
+from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tick, seconds_to_ns
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
 from cdrm_cosim.plant_groups import PlantGroup, build_plant
 from plant_models.catalog import ensure_plant_fmu, plant_names
@@ -132,6 +133,17 @@ class ExperimentFile:
 
 
 @dataclass
+class ExperimentPart:
+    """Blocks that exchange no signal with the rest of the experiment, stepped as their own
+    simulation (see :mod:`cdrm_cosim.orchestrator.parts`); named after its first plant."""
+
+    name: str
+    simulation: Simulation
+    #: the recorded outputs this part provides (a subset of :attr:`Experiment.signals`)
+    signals: list[tuple[str, str, str]]
+
+
+@dataclass
 class Experiment:
     """A validated experiment, ready to run."""
 
@@ -139,11 +151,17 @@ class Experiment:
     spec: ExperimentFile
     table: dict
     content_hash: str
-    simulation: Simulation
+    parts: list[ExperimentPart]
     #: recorded outputs: (block, port, column prefix); the prefix is the name the file used,
     #: so ``plant.q`` keeps its name when the split plant's arm FMU provides it
     signals: list[tuple[str, str, str]]
     duration_ns: int
+    #: the experiment's base tick: the GCD of every block's period and offset (ns)
+    tick_ns: int
+
+    def block(self, name: str) -> Block:
+        """A block by name (a copied source: the first part's copy)."""
+        return next(p.simulation.blocks[name] for p in self.parts if name in p.simulation.blocks)
 
 
 def apply_overrides(table: dict, overrides: list[str], path: Path) -> dict:
@@ -322,16 +340,49 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
         for key, signal in wanted:
             if signal is not None and signal not in recorded:
                 raise ConfigError(path, key, f"{signal!r} is not a recorded output (add it to [outputs] signals)")
-    try:
-        simulation = Simulation(list(blocks.values()), connections, events, spec.experiment.coupling)
-    except ScheduleError as err:
-        raise ConfigError(path, err.key, err.reason) from None
+    parts = _build_parts(path, spec, blocks, groups, connections, events, signals)
+    tick_ns = base_tick([p.simulation.tick_ns for p in parts])
     duration_ns = _ns(spec.experiment.duration, path, "experiment.duration")
-    if duration_ns % simulation.tick_ns:
-        raise ConfigError(path, "experiment.duration", f"must be a multiple of the base tick {simulation.tick_ns / 1e9:g} s")
+    for part in parts:
+        if duration_ns % part.simulation.tick_ns:
+            raise ConfigError(path, "experiment.duration",
+                              f"must be a multiple of the base tick {part.simulation.tick_ns / 1e9:g} s (of part {part.name!r})")
     for event in events:
-        if event.time_ns % simulation.tick_ns:
+        if event.time_ns % tick_ns:
             raise ConfigError(path, "events", f"event time {event.time_ns / 1e9:g} s is not on the base tick")
     content_hash = hashlib.sha256(path.read_bytes() + repr(sorted(overrides)).encode()).hexdigest()
-    return Experiment(path, spec, table, content_hash, simulation, signals, duration_ns)
+    return Experiment(path, spec, table, content_hash, parts, signals, duration_ns, tick_ns)
+
+
+def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], groups: dict[str, PlantGroup],
+                 connections: list[Connection], events: list[Event],
+                 signals: list[tuple[str, str, str]]) -> list[ExperimentPart]:
+    """One simulation per independent part; a source block feeding several parts is built
+    again for each further part."""
+    node_of = {name: name for name in spec.blocks}
+    for group in groups.values():
+        node_of.update({name: group.name for name in group.blocks})
+    driven = {node_of[c.target] for c in connections}
+    nodes = list(groups) + list(spec.blocks)
+    links = [(node_of[c.source], node_of[c.target]) for c in connections]
+    copyable = {name for name in spec.blocks if name not in driven}
+    parts, built, recorded = [], set(), set()
+    for names in independent_parts(nodes, links, copyable):
+        part_blocks: dict[str, Block] = {}
+        for node in names:
+            if node in built:
+                part_blocks[node] = _build_block(node, spec.blocks[node], path, spec.experiment.seed)
+            else:
+                part_blocks.update(groups[node].blocks if node in groups else {node: blocks[node]})
+            built.add(node)
+        try:
+            simulation = Simulation(list(part_blocks.values()), [c for c in connections if c.target in part_blocks],
+                                    [e for e in events if e.block in part_blocks], spec.experiment.coupling)
+        except ScheduleError as err:
+            raise ConfigError(path, err.key, err.reason) from None
+        part_signals = [s for s in signals if s[0] in part_blocks and s not in recorded]
+        recorded.update(part_signals)
+        name = next((n for n in names if n not in copyable), names[0])
+        parts.append(ExperimentPart(name, simulation, part_signals))
+    return parts
 

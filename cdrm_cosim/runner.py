@@ -22,60 +22,75 @@ from tqdm import tqdm
 
 from cdrm_cosim import __version__
 from cdrm_cosim.blocks.fmu_block import FmuError
-from cdrm_cosim.experiment import Experiment
+from cdrm_cosim.experiment import Experiment, ExperimentPart
 from cdrm_cosim.results import CsvStream
 
 
-class ResultsRecorder:
-    """Observer writing the chosen signals at every ``decimation``-th tick."""
+class ResultRows:
+    """The rows of results.csv on the recording grid (every ``record_ns``), filled by one
+    :class:`PartRecorder` per part and written, in order, once every part has passed them.
+    Columns of a part that failed stay empty (``nan``) from its failure on."""
 
-    def __init__(self, stream: CsvStream, experiment: Experiment):
-        simulation = experiment.simulation
+    def __init__(self, stream: CsvStream, width: int, record_ns: int, end_ns: int):
         self._stream = stream
-        self._arrays = [simulation.signal(block, port) for block, port, _label in experiment.signals]
-        self._row = np.zeros(1 + sum(a.size for a in self._arrays))
-        self._slices = []
-        offset = 1
-        for array in self._arrays:
-            self._slices.append(self._row[offset : offset + array.size])
-            offset += array.size
-        self._every_ns = simulation.tick_ns * experiment.spec.outputs.decimation
+        self._width = width
+        self.record_ns = record_ns
+        self._end_ns = end_ns
+        self._pending: dict[int, np.ndarray] = {}
+        self._next = 0  #: index of the next row to write
         self.rows = 0
         self.last_time_ns: int | None = None
 
-    def observe(self, t_ns: int) -> None:
-        if t_ns % self._every_ns == 0:
-            self._row[0] = t_ns * 1e-9
-            for target, array in zip(self._slices, self._arrays):
-                target[:] = array
-            self._stream.write_row(self._row)
+    def row(self, index: int) -> np.ndarray:
+        row = self._pending.get(index)
+        if row is None:
+            row = self._pending[index] = np.full(self._width, np.nan)
+            row[0] = index * self.record_ns * 1e-9
+        return row
+
+    def write_before(self, t_ns: int) -> None:
+        """Write every row at a time < ``t_ns`` (all rows, when ``t_ns`` is past the end)."""
+        while self._next * self.record_ns < t_ns and self._next * self.record_ns <= self._end_ns:
+            self._stream.write_row(self.row(self._next))
+            del self._pending[self._next]
+            self.last_time_ns = self._next * self.record_ns
+            self._next += 1
             self.rows += 1
-            self.last_time_ns = t_ns
 
 
-def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str]]:
-    """CSV header and the unit of each column."""
-    header, units = ["time"], {"time": "s"}
-    for block_name, port_name, label in experiment.signals:
-        port = experiment.simulation.blocks[block_name].output_port(port_name)
+class PartRecorder:
+    """Observer of one part: at each of its ticks t it records its signals into the rows on
+    the grid in [t, t + its tick) (its values are held between its ticks, as the published
+    values of a slower block are)."""
+
+    def __init__(self, rows: ResultRows, part: ExperimentPart, columns: dict[tuple[str, str, str], int]):
+        self._rows = rows
+        self._arrays = [(part.simulation.signal(block, port), columns[(block, port, label)])
+                        for block, port, label in part.signals]
+        self._tick_ns = part.simulation.tick_ns
+
+    def observe(self, t_ns: int) -> None:
+        record_ns = self._rows.record_ns
+        index = -(-t_ns // record_ns)
+        while index * record_ns < t_ns + self._tick_ns:
+            row = self._rows.row(index)
+            for array, offset in self._arrays:
+                row[offset: offset + array.size] = array
+            index += 1
+
+
+def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dict[tuple[str, str, str], int]]:
+    """CSV header, the unit of each column and the first column of each recorded signal."""
+    header, units, first = ["time"], {"time": "s"}, {}
+    for signal in experiment.signals:
+        block_name, port_name, label = signal
+        port = experiment.block(block_name).output_port(port_name)
+        first[signal] = len(header)
         for element in port.element_names():
             column = f"{label}.{element}"
             header.append(column)
             units[column] = port.unit
-    return header, units
-
-
-class _SteppingClock:
-    """Wall time from the second recorded tick on: excludes setup and the first tick, where
-    compiled code is loaded (or compiled on a fresh install)."""
-
-    def __init__(self) -> None:
-        self.start_ns: int | None = None
-        self.start_wall = 0.0
-
-    def observe(self, t_ns: int) -> None:
-        if self.start_ns is None and t_ns > 0:
-            self.start_ns, self.start_wall = t_ns, time.perf_counter()
+    return header, units, first
 
 
 @dataclass
@@ -114,70 +129,144 @@ class _StopRequest:
             self._previous = None
 
 
-def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = True) -> RunOutcome:
-    out_dir.mkdir(parents=True, exist_ok=True)
-    simulation = experiment.simulation
-    header, units = column_names(experiment)
-    status, reason, failed_at = "complete", None, None
+#: simulated time each part advances before the next one takes its turn (ns)
+CHUNK_NS = 50_000_000
+
+
+@dataclass
+class _PartRun:
+    """A part while the run goes: its simulation, its outcome and its stepping time."""
+
+    part: ExperimentPart
+    status: str = "complete"
+    reason: str | None = None
+    stepping_s: float = 0.0  # wall time of its ticks after the first
+    started: bool = False
+
+    @property
+    def stepped_s(self) -> float:
+        """Simulated time of its ticks after the first (s)."""
+        simulation = self.part.simulation
+        return max(0.0, (min(simulation.t_ns, simulation.end_ns) - simulation.tick_ns) / 1e9)
+
+    def metadata(self) -> dict:
+        simulation = self.part.simulation
+        stepped = self.stepped_s
+        return {
+            "blocks": list(simulation.blocks),
+            "status": self.status,
+            "reason": self.reason,
+            "base_tick_s": simulation.tick_ns / 1e9,
+            "stepping_wall_time_s": self.stepping_s,
+            # simulated over wall time while stepping (setup and the first tick excluded)
+            "real_time_factor": stepped / self.stepping_s if self.stepping_s > 0 and stepped > 0 else None,
+            "block_step_times": simulation.step_times() or None,
+        }
+
+
+def _advance(run: _PartRun, until_ns: int, setup: bool = False) -> None:
+    """Step one part up to ``until_ns`` (after setting it up); a failure ends that part only
+    (KeyboardInterrupt propagates)."""
+    if run.status != "complete":
+        return
     start = time.perf_counter()
-    recorder = None
+    try:
+        if setup:
+            run.part.simulation.setup(0.0)
+        run.part.simulation.advance(until_ns)
+    except FmuError as err:
+        run.status, run.reason = "failed", str(err)
+    except Exception as err:  # a Python block raised: this part failed, its rows stay
+        run.status, run.reason = "failed", f"{type(err).__name__}: {err}"
+    if run.started:
+        run.stepping_s += time.perf_counter() - start
+    run.started = True
+
+
+def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = True) -> RunOutcome:
+    """Run every part of the experiment in turns of ``CHUNK_NS`` simulated time (the first
+    turn is each part's first tick: setup and compiled-code loading stay out of the timing)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    header, units, columns = column_names(experiment)
+    end_ns = experiment.duration_ns
+    runs = [_PartRun(part) for part in experiment.parts]
+    status, reason = "complete", None
+    start = time.perf_counter()
     with CsvStream(out_dir / "results.csv", header) as stream:
-        recorder = ResultsRecorder(stream, experiment)
-        bar = tqdm(total=experiment.duration_ns / 1e9, unit="s", desc=experiment.spec.experiment.name,
-                   delay=2.0, disable=not show_progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
-        shown = [0]
+        rows = ResultRows(stream, len(header), experiment.tick_ns * experiment.spec.outputs.decimation, end_ns)
+        bar = tqdm(total=end_ns / 1e9, unit="s", desc=experiment.spec.experiment.name, delay=2.0,
+                   disable=not show_progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
         stop = _StopRequest()
 
-        def progress(t_ns: int) -> None:
+        def between_ticks(_t_ns: int) -> None:
             if stop.requested:  # Ctrl-C takes effect between ticks: every written row is whole
                 raise KeyboardInterrupt
-            if t_ns - shown[0] >= 10_000_000:  # every 10 ms of simulated time
-                bar.update((t_ns - shown[0]) / 1e9)
-                shown[0] = t_ns
 
-        clock = _SteppingClock()
-        if experiment.spec.experiment.profile:
-            simulation.enable_profiling()
         try:
-            simulation.setup(0.0)
-            simulation.run(experiment.duration_ns, [recorder, clock], progress)
-        except FmuError as err:
-            status, reason = "failed", str(err)
+            for run in runs:
+                simulation = run.part.simulation
+                if experiment.spec.experiment.profile:
+                    simulation.enable_profiling()
+                simulation.start(end_ns, [PartRecorder(rows, run.part, columns)], between_ticks)
+                _advance(run, simulation.tick_ns, setup=True)
+            shown = 0
+            for chunk_end in range(CHUNK_NS, end_ns + CHUNK_NS, CHUNK_NS):
+                for run in runs:
+                    _advance(run, chunk_end)
+                rows.write_before(_written_until(runs, chunk_end if chunk_end < end_ns else end_ns + 1))
+                if all(r.status != "complete" for r in runs):
+                    break
+                bar.update((min(chunk_end, end_ns) - shown) / 1e9)
+                shown = min(chunk_end, end_ns)
         except KeyboardInterrupt:
             status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
-        except Exception as err:  # a Python block raised: the run failed, the rows stay
-            status, reason = "failed", f"{type(err).__name__}: {err}"
+            rows.write_before(_written_until(runs, end_ns + 1))
         finally:
             stop.restore()
             bar.close()
-            simulation.terminate()
-    end = time.perf_counter()
-    wall = end - start
-    if status != "complete":
-        failed_at = None if recorder.last_time_ns is None else recorder.last_time_ns / 1e9
-    simulated = (recorder.last_time_ns or 0) / 1e9
+            for run in runs:
+                run.part.simulation.terminate()
+    wall = time.perf_counter() - start
+    failed = [r for r in runs if r.status != "complete"]
+    if status == "complete" and failed:
+        status = "failed"
+        reason = "; ".join(f"part {r.part.name!r}: {r.reason}" for r in failed)
+    simulated = (rows.last_time_ns or 0) / 1e9
+    stepping = sum(r.stepping_s for r in runs)
+    stepped = max((r.stepped_s for r in runs), default=0.0)
     metadata = {
         "experiment": experiment.spec.experiment.name,
         "experiment_file": str(experiment.path),
         "experiment_sha256": experiment.content_hash,
         "status": status,
         "reason": reason,
-        "last_recorded_time_s": failed_at if status != "complete" else simulated,
-        "rows": recorder.rows,
-        "duration_s": experiment.duration_ns / 1e9,
-        "base_tick_s": simulation.tick_ns / 1e9,
-        "coupling": simulation.coupling,
+        "last_recorded_time_s": simulated,
+        "rows": rows.rows,
+        "duration_s": end_ns / 1e9,
+        "base_tick_s": experiment.tick_ns / 1e9,
+        "coupling": experiment.spec.experiment.coupling,
         "seed": experiment.spec.experiment.seed,
         "wall_time_s": wall,
-        # simulated over wall time while stepping (setup and the first tick excluded)
-        "real_time_factor": (simulated - clock.start_ns / 1e9) / (end - clock.start_wall)
-        if clock.start_ns is not None and simulated * 1e9 > clock.start_ns else None,
+        # the whole experiment (every part) over the stepping wall time of all parts
+        "real_time_factor": stepped / stepping if stepped > 0 and stepping > 0 else None,
         "real_time_factor_overall": simulated / wall if wall > 0 else None,
-        "block_step_times": simulation.step_times() or None,
+        # each independent part (e.g. one closed loop of a comparison) on its own
+        "parts": {r.part.name: r.metadata() for r in runs},
         "units": units,
-        "blocks": {name: block.describe() for name, block in simulation.blocks.items()},
+        "blocks": {name: block.describe() for p in experiment.parts for name, block in p.simulation.blocks.items()},
         "resolved_experiment": experiment.table,
         "versions": _versions(),
     }
     (out_dir / "run.json").write_text(json.dumps(metadata, indent=2, default=str) + "\n")
-    return RunOutcome(status, reason, out_dir, recorder.rows)
+    return RunOutcome(status, reason, out_dir, rows.rows)
+
+
+def _written_until(runs: list[_PartRun], until_ns: int) -> int:
+    """Rows before this time are complete: every part still running has passed them."""
+    def reached(simulation) -> int:
+        return simulation.end_ns + 1 if simulation.finished else simulation.t_ns
+
+    running = [r.part.simulation for r in runs if r.status == "complete"]
+    if not running:  # every part failed: the rows up to the latest failure
+        return min(until_ns, max(reached(r.part.simulation) for r in runs))
+    return min([until_ns] + [reached(s) for s in running])

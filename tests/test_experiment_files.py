@@ -151,5 +151,6 @@ def test_two_named_plants_in_one_experiment(tmp_path):
     from cdrm_cosim.experiment import load_experiment
 
     experiment = load_experiment(path)
-    assert {"left", "right_drive", "right_arm", "controller"} == set(experiment.simulation.blocks)
+    blocks = {name for part in experiment.parts for name in part.simulation.blocks}
+    assert {"left", "right_drive", "right_arm", "controller"} == blocks
     assert ("right_arm", "q", "right") in experiment.signals or ("right_arm", "q", "right_arm") in experiment.signals

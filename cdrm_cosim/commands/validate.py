@@ -1,5 +1,5 @@
 """Check an experiment file without running it: every key, block, signal, connection, rate
-and event. Prints the schedule on success; a one-line error (exit code 2) otherwise."""
+and event. Prints the independent parts and their schedules on success; a one-line error (exit code 2) otherwise."""
 
 from __future__ import annotations
 
@@ -17,9 +17,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     for experiment in load_from_arguments(args):
-        simulation = experiment.simulation
-        print(f"{experiment.path}: ok — {len(simulation.blocks)} blocks, {len(simulation.connections)} connections, "
-              f"base tick {simulation.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s")
-        print("  feed-through order: " + " -> ".join(b.name for b in simulation.feedthrough))
-        print("  stepped after the tick (" + simulation.coupling + "): " + ", ".join(b.name for b in simulation.stateful))
+        parts = experiment.parts
+        blocks = sum(len(p.simulation.blocks) for p in parts)
+        connections = sum(len(p.simulation.connections) for p in parts)
+        print(f"{experiment.path}: ok — {blocks} blocks, {connections} connections, "
+              f"base tick {experiment.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s, "
+              f"{len(parts)} independent part{'s' if len(parts) > 1 else ''} (each stepped as its own simulation)")
+        for part in parts:
+            simulation = part.simulation
+            print(f"  part {part.name!r}: base tick {simulation.tick_ns / 1e6:g} ms")
+            print("    feed-through order: " + " -> ".join(b.name for b in simulation.feedthrough))
+            print("    stepped after the tick (" + simulation.coupling + "): "
+                  + ", ".join(b.name for b in simulation.stateful))
     return 0

@@ -179,42 +179,59 @@ class Simulation:
     def run(self, end_ns: int, observers: list[Observer] = (), progress: Callable[[int], None] | None = None) -> None:
         """Step from 0 to ``end_ns`` (a multiple of the base tick); ``progress(t_ns)`` is called
         every 64 ticks (it may raise KeyboardInterrupt to stop between ticks)."""
-        tick = self.tick_ns
-        if end_ns % tick:
-            raise ValueError(f"end time {end_ns} ns is not a multiple of the base tick {tick} ns")
-        events = list(self.events)
+        self.start(end_ns, observers, progress)
+        self.advance(end_ns)
+
+    def start(self, end_ns: int, observers: list[Observer] = (), progress: Callable[[int], None] | None = None) -> None:
+        """Prepare a run from 0 to ``end_ns`` that :meth:`advance` then steps in chunks."""
+        if end_ns % self.tick_ns:
+            raise ValueError(f"end time {end_ns} ns is not a multiple of the base tick {self.tick_ns} ns")
+        self.end_ns = end_ns
+        self._observers = list(observers)
+        self._progress = progress
+        self._pending_events = list(self.events)
+        self._due_at = self._schedule()
+        self.t_ns = 0  #: the next tick to process
+        self.finished = False
+
+    def advance(self, until_ns: int) -> None:
+        """Process every tick at t < ``until_ns``; once ``until_ns`` reaches the end time, also
+        the final tick (publish and record at the end time) and set ``finished``."""
+        tick, end_ns = self.tick_ns, self.end_ns
+        events, observers, progress = self._pending_events, self._observers, self._progress
         gauss_seidel = self.coupling == "gauss-seidel"
-        due = self._schedule()
-        read = self._read
-        t_ns = 0
-        ticks = 0
-        while True:
-            t = t_ns * 1e-9
-            publish, feedthrough, stepping = due(t_ns)
-            for block in publish:
-                self._publish(block)
-            while events and events[0].time_ns <= t_ns:
-                event = events.pop(0)
-                self.blocks[event.block].set_parameter(event.name, event.value)
-            for block, dt in feedthrough:
-                read(block)
-                block.step(t, dt)
-            for observer in observers:
-                observer.observe(t_ns)
-            if t_ns >= end_ns:
-                break
-            if gauss_seidel:
-                stepped: set[str] = set()
-                for block, dt in stepping:
-                    read(block, stepped)
-                    block.step(t, dt)
-                    stepped.add(block.name)
-            else:
-                for block, _dt in stepping:
+        due, read, publish_block = self._due_at, self._read, self._publish
+        t_ns = self.t_ns
+        try:
+            while not self.finished and (t_ns < until_ns or until_ns >= end_ns):
+                t = t_ns * 1e-9
+                publish, feedthrough, stepping = due(t_ns)
+                for block in publish:
+                    publish_block(block)
+                while events and events[0].time_ns <= t_ns:
+                    event = events.pop(0)
+                    self.blocks[event.block].set_parameter(event.name, event.value)
+                for block, dt in feedthrough:
                     read(block)
-                for block, dt in stepping:
                     block.step(t, dt)
-            t_ns += tick
-            ticks += 1
-            if progress is not None and ticks % 64 == 0:
-                progress(t_ns)
+                for observer in observers:
+                    observer.observe(t_ns)
+                if t_ns >= end_ns:
+                    self.finished = True
+                    break
+                if gauss_seidel:
+                    stepped: set[str] = set()
+                    for block, dt in stepping:
+                        read(block, stepped)
+                        block.step(t, dt)
+                        stepped.add(block.name)
+                else:
+                    for block, _dt in stepping:
+                        read(block)
+                    for block, dt in stepping:
+                        block.step(t, dt)
+                t_ns += tick
+                if progress is not None and (t_ns // tick) % 64 == 0:
+                    progress(t_ns)
+        finally:
+            self.t_ns = t_ns
