@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -35,15 +36,17 @@ class QuinticTrajectory:
 
     def evaluate_into(self, t: float, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
         """:meth:`evaluate` written into caller-owned arrays (no allocation: per-tick use)."""
-        sigma = (t - self.t_start) / self.duration
-        if sigma <= 0.0 or sigma >= 1.0:
-            q[:] = self.start if sigma <= 0.0 else self.end
-            qd[:] = 0.0
-            qdd[:] = 0.0
-            return
-        s2 = sigma * sigma
-        delta = self._delta
-        np.multiply(delta, s2 * sigma * (10.0 - 15.0 * sigma + 6.0 * s2), out=q)
-        q += self.start
-        np.multiply(delta, 30.0 * s2 * (1.0 - sigma) ** 2 / self.duration, out=qd)
-        np.multiply(delta, 60.0 * sigma * (1.0 - sigma) * (1.0 - 2.0 * sigma) / self.duration**2, out=qdd)
+        _quintic_into(float(t), self.start, self._delta, float(self.duration), float(self.t_start), q, qd, qdd)
+
+
+@njit(cache=True, error_model="numpy")
+def _quintic_into(t, start, delta, duration, t_start, q, qd, qdd):
+    sigma = min(max((t - t_start) / duration, 0.0), 1.0)
+    s2 = sigma * sigma
+    position = s2 * sigma * (10.0 - 15.0 * sigma + 6.0 * s2)
+    velocity = 30.0 * s2 * (1.0 - sigma) ** 2 / duration
+    acceleration = 60.0 * sigma * (1.0 - sigma) * (1.0 - 2.0 * sigma) / duration**2
+    for i in range(start.shape[0]):
+        q[i] = start[i] + delta[i] * position
+        qd[i] = delta[i] * velocity
+        qdd[i] = delta[i] * acceleration

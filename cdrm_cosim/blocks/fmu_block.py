@@ -170,6 +170,9 @@ class FmuBlock(Block):
         self._set_real_raw = functions["fmi2SetReal"]
         self._get_real_raw = functions["fmi2GetReal"]
         self._do_step_raw = functions["fmi2DoStep"]
+        component = self._slave.component
+        self._set_inputs_args = (component, self._in.references, self._in.size, self._in.pointer)
+        self._get_outputs_args = (component, self._out.references, self._out.size, self._out.pointer)
 
     def initialize(self, t0: float) -> None:
         slave = self._slave
@@ -181,16 +184,18 @@ class FmuBlock(Block):
         self._read_outputs()
 
     def step(self, t: float, dt: float) -> None:
-        component = self._slave.component
-        if self._in.size:
-            self._check(self._set_real_raw(component, self._in.references, self._in.size, self._in.pointer), "fmi2SetReal", t)
-        self._check(self._do_step_raw(component, t, dt, 1), "fmi2DoStep", t)
-        self._read_outputs(t + dt)
+        # the per-tick path: three raw calls on preallocated arguments, statuses checked once
+        set_status = self._set_real_raw(*self._set_inputs_args) if self._in.size else 0
+        step_status = self._do_step_raw(self._set_inputs_args[0], t, dt, 1) if set_status <= 1 else 0
+        get_status = self._get_real_raw(*self._get_outputs_args) if self._out.size and step_status <= 1 else 0
+        if set_status > 1 or step_status > 1 or get_status > 1:
+            self._check(set_status, "fmi2SetReal", t)
+            self._check(step_status, "fmi2DoStep", t)
+            self._check(get_status, "fmi2GetReal", t + dt)
 
     def _read_outputs(self, t: float | None = None) -> None:
         if self._out.size:
-            status = self._get_real_raw(self._slave.component, self._out.references, self._out.size, self._out.pointer)
-            self._check(status, "fmi2GetReal", t)
+            self._check(self._get_real_raw(*self._get_outputs_args), "fmi2GetReal", t)
 
     def _check(self, status: int, what: str, t: float | None) -> None:
         if status > 1:  # fmi2Discard, fmi2Error, fmi2Fatal

@@ -508,8 +508,16 @@ def allocate_recursive(torque_matrix, tau, t_min, t_max):
     Returns (tension, Σ t², first failed joint from the tip (1-based, 0 if none),
     needed_min, needed_max).
     """
+    tension = np.zeros(torque_matrix.shape[1])
+    objective, failed_joint, needed_min, needed_max = allocate_recursive_into(torque_matrix, tau, t_min, t_max, tension)
+    return tension, objective, failed_joint, needed_min, needed_max
+
+
+@njit(**_JIT)
+def allocate_recursive_into(torque_matrix, tau, t_min, t_max, tension):
+    """:func:`allocate_recursive` writing the tensions into ``tension`` (N); returns
+    (Σ t², first failed joint or 0, needed_min, needed_max)."""
     n_joints = tau.shape[0] // 2
-    tension = np.zeros(3 * n_joints)
     failed_joint = 0
     needed_min, needed_max = 0.0, 0.0
     for k in range(n_joints, 0, -1):
@@ -530,7 +538,18 @@ def allocate_recursive(torque_matrix, tau, t_min, t_max):
     objective = 0.0
     for c in range(3 * n_joints):
         objective += tension[c] * tension[c]
-    return tension, objective, failed_joint, needed_min, needed_max
+    return objective, failed_joint, needed_min, needed_max
+
+
+@njit(**_JIT)
+def allocate_tensions_into(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension):
+    """The friction-aware (``with_friction``) cable map at (q, q̇) and Algorithm 1 for τ, in
+    one compiled call writing ``tension`` (N): the allocator block's per-tick work. ``scalars``
+    as in :func:`required_tensions`. Returns (Σ t², first failed joint or 0, needed_min,
+    needed_max)."""
+    friction = scalars[2] if with_friction else 0.0
+    matrix = segment_torque_matrix(q, qd, friction, scalars[3], q.shape[0] // 2, scalars[1], hole_y, hole_z)
+    return allocate_recursive_into(matrix, tau, scalars[5], scalars[6], tension)
 
 
 # --- the whole inverse-dynamics chain in one call ------------------------------------------------

@@ -12,9 +12,10 @@ Ports (n = n_dof, c = n_cables of the robot file ``robot``):
              infeasible_count    running count of infeasible steps since initialize
              failed_joint        0, or the universal joint (1-based, from the base) that failed
 
-Per step: ``result = robot.allocate(q, τ, q̇ if friction else None, method)`` — min Σt² s.t.
-A(q, q̇)·t = τ, t_min ≤ t ≤ t_max; with ``friction`` the capstan factors of the cable motion
-J_L(q)q̇ at the disc holes are in the map A (the allocator's numba kernel, ≈ 5 µs recursive).
+Per step: what ``robot.allocate(q, τ, q̇ if friction else None, method)`` computes — min Σt²
+s.t. A(q, q̇)·t = τ, t_min ≤ t ≤ t_max; with ``friction`` the capstan factors of the cable
+motion J_L(q)q̇ at the disc holes are in the map A. ``"recursive"`` runs as one numba call
+writing the output (``cdrm_kernels.allocate_tensions_into``, ≈ 2.5 µs for cdrm8).
 
 Infeasible steps (no tensions within [t_min, t_max] produce τ) are never silent: ``infeasible``
 is 1, ``infeasible_count`` increments, ``failed_joint`` names the joint — for ``"recursive"``
@@ -41,6 +42,7 @@ from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.cdrm._nominal import check_robot, nominal_robot
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.config import ParameterError
+from cdrm_cosim.models import cdrm_kernels as kernels
 
 _METHODS = ("recursive", "monolithic")
 _POLICIES = ("best_effort", "hold", "raw")
@@ -91,25 +93,41 @@ class TensionAllocator(PythonBlock):
     def step(self, t: float, dt: float) -> None:
         robot, params = self.robot, self.params
         inputs, outputs = self.inputs, self.outputs
-        result = robot.allocate(inputs["q"], inputs["tau"], inputs["qd"] if params.friction else None, params.method)
         tension = outputs["tension"]
-        if result.status == "ok":
-            tension[:] = result.tension
-            self._last_feasible[:] = result.tension
-            self._have_feasible = True
-            outputs["infeasible"][0] = 0.0
-            outputs["failed_joint"][0] = 0.0
+        if params.method == "recursive":  # one compiled call, straight into the output
+            _objective, failed, _low, _high = kernels.allocate_tensions_into(
+                inputs["q"], inputs["qd"], inputs["tau"], robot._scalars, robot._hole_y, robot._hole_z,
+                params.friction, tension)
+            if failed == 0:
+                self._feasible(tension)
+                return
+            self._infeasible(tension, failed)
             return
+        result = robot.allocate(inputs["q"], inputs["tau"], inputs["qd"] if params.friction else None, params.method)
+        tension[:] = result.tension
+        if result.status == "ok":
+            self._feasible(tension)
+        else:
+            self._infeasible(tension, self._failed_joint(result))
+
+    def _feasible(self, tension: np.ndarray) -> None:
+        if self.params.policy == "hold":
+            self._last_feasible[:] = tension
+        self._have_feasible = True
+        self.outputs["infeasible"][0] = 0.0
+        self.outputs["failed_joint"][0] = 0.0
+
+    def _infeasible(self, tension: np.ndarray, failed_joint: int) -> None:
+        """``tension`` holds the allocator's raw result; apply the policy."""
+        robot, outputs = self.robot, self.outputs
         self.count += 1
         outputs["infeasible"][0] = 1.0
         outputs["infeasible_count"][0] = self.count
-        outputs["failed_joint"][0] = self._failed_joint(result)
-        if params.policy == "hold" and self._have_feasible:
+        outputs["failed_joint"][0] = failed_joint
+        if self.params.policy == "hold" and self._have_feasible:
             tension[:] = self._last_feasible
-        elif params.policy == "raw":
-            tension[:] = result.tension
-        else:
-            np.clip(result.tension, robot.t_min, robot.t_max, out=tension)
+        elif self.params.policy != "raw":  # best_effort, or hold before the first feasible step
+            np.clip(tension, robot.t_min, robot.t_max, out=tension)
 
     def _failed_joint(self, result) -> int:
         if result.failed_joint is not None:
