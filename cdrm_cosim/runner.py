@@ -68,8 +68,11 @@ class PartRecorder:
         self._arrays = [(part.simulation.signal(block, port), columns[(block, port, label)])
                         for block, port, label in part.signals]
         self._tick_ns = part.simulation.tick_ns
+        self._next_ns = 0  #: the next grid time to record
 
     def observe(self, t_ns: int) -> None:
+        if t_ns + self._tick_ns <= self._next_ns:
+            return
         record_ns = self._rows.record_ns
         index = -(-t_ns // record_ns)
         while index * record_ns < t_ns + self._tick_ns:
@@ -77,6 +80,7 @@ class PartRecorder:
             for array, offset in self._arrays:
                 row[offset: offset + array.size] = array
             index += 1
+        self._next_ns = index * record_ns
 
 
 def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dict[tuple[str, str, str], int]]:

@@ -99,9 +99,6 @@ class Simulation:
         """The published value array of an output (updated in place as the run goes)."""
         return self.signals[(block, port)]
 
-    def _publish(self, block: Block) -> None:
-        self._published[block.name][:] = block.output_buffer
-
     def _read(self, block: Block, stepped: set[str] = frozenset()) -> None:
         """Copy the block's inputs from their sources: published values, or — for sources
         already stepped in this tick under Gauss-Seidel — their fresh outputs."""
@@ -119,15 +116,18 @@ class Simulation:
             block.terminate()
 
     def _due(self, t_ns: int) -> tuple[list, list, list]:
-        """Blocks due at ``t_ns``: (stateful blocks that publish, feed-through blocks with
-        their dt, stateful blocks that step with their dt)."""
+        """What is due at ``t_ns``, ready for the tick loop: (published arrays with their
+        blocks' output buffers, feed-through (step, dt, reads), stateful blocks that step
+        with their dt). ``reads`` are the block's (input, published source) copies; aliased
+        inputs need none."""
 
         def due(block: Block) -> bool:
             return t_ns >= block.offset_ns and (t_ns - block.offset_ns) % block.period_ns == 0
 
-        publish = [b for b in self.stateful if due(b)]
-        feedthrough = [(b, b.period_ns * 1e-9) for b in self.feedthrough if due(b)]
-        stepping = [(b, b.period_ns * 1e-9) for b in publish]
+        stepping = [(b, b.period_ns * 1e-9) for b in self.stateful if due(b)]
+        publish = [(self._published[b.name], b.output_buffer) for b, _dt in stepping]
+        feedthrough = [(b.step, b.period_ns * 1e-9, [(r[0], r[1]) for r in self._reads[b.name]])
+                       for b in self.feedthrough if due(b)]
         return publish, feedthrough, stepping
 
     def _schedule(self):
@@ -200,20 +200,21 @@ class Simulation:
         tick, end_ns = self.tick_ns, self.end_ns
         events, observers, progress = self._pending_events, self._observers, self._progress
         gauss_seidel = self.coupling == "gauss-seidel"
-        due, read, publish_block = self._due_at, self._read, self._publish
+        due, read = self._due_at, self._read
         t_ns = self.t_ns
         try:
             while not self.finished and (t_ns < until_ns or until_ns >= end_ns):
                 t = t_ns * 1e-9
                 publish, feedthrough, stepping = due(t_ns)
-                for block in publish:
-                    publish_block(block)
+                for published, output_buffer in publish:
+                    published[:] = output_buffer
                 while events and events[0].time_ns <= t_ns:
                     event = events.pop(0)
                     self.blocks[event.block].set_parameter(event.name, event.value)
-                for block, dt in feedthrough:
-                    read(block)
-                    block.step(t, dt)
+                for step, dt, reads in feedthrough:
+                    for target, source in reads:
+                        target[:] = source
+                    step(t, dt)
                 for observer in observers:
                     observer.observe(t_ns)
                 if t_ns >= end_ns:

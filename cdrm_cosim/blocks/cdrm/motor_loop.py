@@ -121,6 +121,27 @@ def _motor_law(
         error[c] = e
 
 
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _motor_step(t_d, q_d, qd_d, theta, theta_dot, per_cable, state, scalars, dt, first, difference, out):
+    """One step of the law in one compiled call (the block's per-tick path).
+
+    ``per_cable`` rows: λ0, Λ_m, K_m, hole y and z, home cable length; ``state`` rows: L(q_d), J_L q̇_d, t_d of the previous
+    step, ṫ_d, θ̇_m,r of the previous step; ``scalars``: n_joints, disc_offset, EA, k_t, Ĵ_m,
+    B̂_m, motor_torque_max; ``out``: the output buffer (motor_torque, motor_angle_error)."""
+    c = t_d.shape[0]
+    length, length_rate, t_d_previous, t_d_rate = state[0], state[1], state[2], state[3]
+    _desired_cable_state(q_d, qd_d, int(scalars[0]), scalars[1], per_cable[3], per_cable[4], per_cable[5], length,
+                         length_rate)
+    if difference and not first:
+        for i in range(c):
+            t_d_rate[i] = (t_d[i] - t_d_previous[i]) / dt
+    for i in range(c):
+        t_d_previous[i] = t_d[i]
+    _motor_law(t_d, t_d_rate, length, length_rate, theta, theta_dot, per_cable[0], scalars[2], scalars[3],
+               per_cable[1], per_cable[2], scalars[4], scalars[5], scalars[6], dt, first, state[4], out[:c],
+               out[c:2 * c])
+
+
 @register_block("cdrm_motor_loop")
 class MotorLoop(PythonBlock):
     """Desired tensions and joint motion → saturated motor torques; see the module docstring."""
@@ -166,11 +187,12 @@ class MotorLoop(PythonBlock):
         self.gain_k = broadcast(p.K_m, c)
         g = robot.params.geometry
         self._geometry = (robot.n_joints, g.disc_offset, robot._hole_y, robot._hole_z, robot.home_cable_length)
-        self._length = np.zeros(c)
-        self._length_rate = np.zeros(c)
-        self._t_d_previous = np.zeros(c)
-        self._t_d_rate = np.zeros(c)
-        self._previous_rate = np.zeros(c)
+        self._per_cable = np.array([self.lambda0, self.gain_lambda, self.gain_k, robot._hole_y, robot._hole_z,
+                                    robot.home_cable_length])
+        self._difference = p.tension_rate == "difference"
+        self._scalars = np.array([robot.n_joints, g.disc_offset, self.stiffness_ea, self.k_t, self.inertia,
+                                  self.damping, self.torque_max])
+        self._state = np.zeros((5, c))
         return (
             Port("tension_desired", c, "N", "desired drum tensions t_d"),
             Port("q_desired", n, "rad", "desired joint angles q_d"),
@@ -193,22 +215,15 @@ class MotorLoop(PythonBlock):
 
     def initialize(self, t0: float) -> None:
         self._first = True
-        self._previous_rate[:] = 0.0
-        self._t_d_rate[:] = 0.0
+        self._state[:] = 0.0
         for array in self.outputs.values():
             array[:] = 0.0
 
     def step(self, t: float, dt: float) -> None:
-        inputs, outputs = self.inputs, self.outputs
-        q_d, qd_d, t_d = inputs["q_desired"], inputs["qd_desired"], inputs["tension_desired"]
-        _desired_cable_state(q_d, qd_d, *self._geometry, self._length, self._length_rate)
-        if self.params.tension_rate == "difference" and not self._first:
-            np.subtract(t_d, self._t_d_previous, out=self._t_d_rate)
-            self._t_d_rate /= dt
-        self._t_d_previous[:] = t_d
-        _motor_law(
-            t_d, self._t_d_rate, self._length, self._length_rate, inputs["motor_angle"], inputs["motor_velocity"],
-            self.lambda0, self.stiffness_ea, self.k_t, self.gain_lambda, self.gain_k, self.inertia, self.damping,
-            self.torque_max, dt, self._first, self._previous_rate, outputs["motor_torque"], outputs["motor_angle_error"],
+        inputs = self.inputs
+        _motor_step(
+            inputs["tension_desired"], inputs["q_desired"], inputs["qd_desired"], inputs["motor_angle"],
+            inputs["motor_velocity"], self._per_cable, self._state, self._scalars, dt, self._first, self._difference,
+            self.output_buffer,
         )
         self._first = False
