@@ -8,7 +8,8 @@
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
     connections = ["source.port -> target.port", …]
     [[events]]     time (s), target = "block.parameter_or_input", value
-    [outputs]      signals = ["block.port", …] (default: every output), decimation (ticks)
+    [outputs]      signals = ["block.port", …] (default: every output), decimation (ticks) or
+                   interval (s, a multiple of the base tick)
 
 ``extends = "other.toml"`` at the top takes every value from that experiment (a path relative
 to this file) and overrides what this file sets. Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
@@ -117,7 +118,9 @@ class ReportSection:
 @dataclass(frozen=True)
 class OutputsSection:
     signals: tuple[str, ...] | None = None
+    #: record every ``decimation``-th base tick, or every ``interval`` s (a multiple of the base tick)
     decimation: int = checked(positive, default=1)
+    interval: float | None = checked(positive, default=None)
 
 
 @dataclass(frozen=True)
@@ -158,6 +161,8 @@ class Experiment:
     duration_ns: int
     #: the experiment's base tick: the GCD of every block's period and offset (ns)
     tick_ns: int
+    #: the results.csv row interval (ns), a multiple of the base tick
+    record_ns: int
 
     def block(self, name: str) -> Block:
         """A block by name (a copied source: the first part's copy)."""
@@ -347,11 +352,18 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
         if duration_ns % part.simulation.tick_ns:
             raise ConfigError(path, "experiment.duration",
                               f"must be a multiple of the base tick {part.simulation.tick_ns / 1e9:g} s (of part {part.name!r})")
+    record_ns = tick_ns * spec.outputs.decimation
+    if spec.outputs.interval is not None:
+        if "decimation" in table.get("outputs", {}):
+            raise ConfigError(path, "outputs.interval", "give either interval or decimation, not both")
+        record_ns = _ns(spec.outputs.interval, path, "outputs.interval")
+        if record_ns % tick_ns:
+            raise ConfigError(path, "outputs.interval", f"must be a multiple of the base tick {tick_ns / 1e9:g} s")
     for event in events:
         if event.time_ns % tick_ns:
             raise ConfigError(path, "events", f"event time {event.time_ns / 1e9:g} s is not on the base tick")
     content_hash = hashlib.sha256(path.read_bytes() + repr(sorted(overrides)).encode()).hexdigest()
-    return Experiment(path, spec, table, content_hash, parts, signals, duration_ns, tick_ns)
+    return Experiment(path, spec, table, content_hash, parts, signals, duration_ns, tick_ns, record_ns)
 
 
 def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], groups: dict[str, PlantGroup],

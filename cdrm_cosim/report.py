@@ -117,9 +117,26 @@ def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
             rms_error=float(np.sqrt(np.mean(late**2))) if late.size else float("nan"),
             max_error=float(np.abs(late).max()) if late.size else float("nan"),
             min_tension=min_tension, time_below_t_min=time_below, infeasible_steps=infeasible,
-            real_time_factor=metadata.get("real_time_factor"),
+            real_time_factor=_loop_real_time_factor(metadata, loop["joint"]),
         ))
     return metrics
+
+
+def _parts_text(metadata: dict) -> str:
+    parts = metadata.get("parts") or {}
+    if len(parts) < 2:
+        return ""
+    each = ", ".join(f"{name} {_fmt(part.get('real_time_factor'), '.1f')}" for name, part in parts.items())
+    return f"; its {len(parts)} independent parts, each stepped on its own: {each}"
+
+
+def _loop_real_time_factor(metadata: dict, joint_signal: str) -> float | None:
+    """The real-time factor of the independent part that records the loop's joint signal
+    (the loop on its own), else the run's."""
+    for part in (metadata.get("parts") or {}).values():
+        if joint_signal in part.get("signals", ()):
+            return part.get("real_time_factor")
+    return metadata.get("real_time_factor")
 
 
 def _figure_errors(table, report, path: Path) -> None:
@@ -193,7 +210,8 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
                    f"Experiment `{metadata.get('experiment_file')}`, status **{metadata.get('status')}**"
                    + (f" ({metadata.get('reason')})" if metadata.get("reason") else "")
                    + f", {metadata.get('duration_s')} s simulated in {metadata.get('wall_time_s', 0):.1f} s "
-                   f"(real-time factor {_fmt(metadata.get('real_time_factor'), '.1f')}).", ""]
+                   f"(real-time factor of the whole run {_fmt(metadata.get('real_time_factor'), '.1f')}"
+                   + _parts_text(metadata) + ").", ""]
         agreement = torque_agreement(run_dir)
         if agreement is not None:
             section += [f"Model against plant: the plant's joint torques from the model's tensions differ from the "
@@ -217,9 +235,10 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
         "",
         "RMS and max joint error over all joints after each run's transient; minimum tension and time with any "
         "cable below t_min − 0.5 N after the estimate has converged (θ̂ within its band of the final value; the "
-        "PID loop of a run is measured from the same time).",
+        "PID loop of a run is measured from the same time). Real-time factor of each loop: simulated time over "
+        "the wall time of its own simulation (the loops of a run share no signal and are stepped separately).",
         "",
-        "| run | loop | RMS error [rad] | max error [rad] | θ̂ converged at [s] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor |",
+        "| run | loop | RMS error [rad] | max error [rad] | θ̂ converged at [s] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor (loop) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m in all_metrics:

@@ -158,6 +158,7 @@ class _PartRun:
         stepped = self.stepped_s
         return {
             "blocks": list(simulation.blocks),
+            "signals": [f"{label}.{port}" for _block, port, label in self.part.signals],
             "status": self.status,
             "reason": self.reason,
             "base_tick_s": simulation.tick_ns / 1e9,
@@ -197,7 +198,7 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
     status, reason = "complete", None
     start = time.perf_counter()
     with CsvStream(out_dir / "results.csv", header) as stream:
-        rows = ResultRows(stream, len(header), experiment.tick_ns * experiment.spec.outputs.decimation, end_ns)
+        rows = ResultRows(stream, len(header), experiment.record_ns, end_ns)
         bar = tqdm(total=end_ns / 1e9, unit="s", desc=experiment.spec.experiment.name, delay=2.0,
                    disable=not show_progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
         stop = _StopRequest()

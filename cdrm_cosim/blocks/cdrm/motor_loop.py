@@ -2,8 +2,9 @@
 desired tensions and desired joint motion → motor torques.
 
 Block type ``"cdrm_motor_loop"``, feed-through (τ_m at t from the inputs at t). Designed to run
-faster than the joint loop (the experiments run it at 4 kHz, the joint loop at 1 kHz, the
-motor-cable FMU at the motor loop's period so each torque is held for one motor-loop step).
+faster than the joint loop (the shipped experiments run it at 2 kHz, the joint loop at the
+paper's 1 kHz, the motor-cable FMU at the motor loop's period so each torque is held for one
+motor-loop step).
 
 Ports (n = n_dof, c = n_cables of the nominal robot file ``robot``):
 
@@ -43,7 +44,8 @@ decays with rate Λ_m once s_m has (rate ≈ K_m/J_m). Discrete limit: with the 
 τ_m for one period dt, the velocity feedback −K_m θ̇_m is stable only for K_m·dt/J_m < 2
 (K_m < 0.04 N·m·s/rad at 4 kHz with J_m = 5e-6 kg·m²).
 
-Gains for cdrm8 (defaults Λ_m = 200 1/s, K_m = 0.01 N·m·s/rad; K_m·dt/J_m = 0.5 at 4 kHz),
+Gains for cdrm8 (defaults Λ_m = 200 1/s, K_m = 0.01 N·m·s/rad; K_m·dt/J_m = 0.5 at 4 kHz, 1.0 at
+2 kHz),
 measured on the motor-cable FMU stepped at the loop's period: a torque-free +10 N tension step
 settles to ±0.3 N in ≈ 22 ms (≈ 4/Λ_m); holding home from the pretensioned start,
 |q| ≤ 1.8e-3 rad, tensions within 2.2 % of t_d after 0.5 s; open loop along a 2.5-s quintic
@@ -167,8 +169,6 @@ class MotorLoop(PythonBlock):
                 )
 
     feedthrough = True
-    #: the intended period (s): 4 kHz against the 1 kHz joint loop (the experiment sets it)
-    default_period = 2.5e-4
 
     def declare_ports(self):
         robot = self.robot = nominal_robot(self.params.robot)
