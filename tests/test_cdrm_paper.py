@@ -3,6 +3,7 @@ quintic motion compressed to 2 s, 3 s simulated): the adaptive controller tracks
 the PID baseline with and without the 0.5 kg payload, and once θ̂ has converged it keeps every
 cable at or above t_min − 0.5 N while the PID lets cables sag below t_min."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -36,6 +37,20 @@ def test_adaptive_tracks_better_and_keeps_the_cables_taut(runs, name):
     assert adaptive.time_below_t_min == 0.0
     assert pid.min_tension < 20.0 - 0.5  # the paper's Fig. 12: the PID dips below t_min
     assert adaptive.infeasible_steps == 0
+
+
+def test_each_loop_runs_as_its_own_simulation(runs):
+    """The two loops share only the reference: two parts, each with its own copy of the
+    reference, and each loop's real-time factor in the metrics is its part's."""
+    metadata = json.loads((runs["cdrm8_adaptive_vs_pid"] / "run.json").read_text())
+    parts = metadata["parts"]
+    assert set(parts) == {"adaptive", "pid"}
+    assert {"reference", "adaptive_controller", "adaptive"} <= set(parts["adaptive"]["blocks"])
+    assert {"reference", "pid_controller", "pid"} <= set(parts["pid"]["blocks"])
+    assert "reference.q" in parts["adaptive"]["signals"] and "pid.q" in parts["pid"]["signals"]
+    metrics = {m.label: m for m in loop_metrics(runs["cdrm8_adaptive_vs_pid"])}
+    assert metrics["adaptive"].real_time_factor == parts["adaptive"]["real_time_factor"] > 0
+    assert metrics["PID"].real_time_factor == parts["pid"]["real_time_factor"] > 0
 
 
 def test_report_has_figures_and_the_metrics_table(runs, tmp_path):

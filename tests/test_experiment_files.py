@@ -66,6 +66,10 @@ CASES = [
      "events[0].target: input plant.force is driven by"),
     ("unknown output signal", "[blocks.ref]", '[outputs]\nsignals = ["plant.height"]\n\n[blocks.ref]', "outputs.signals[0]: no output 'plant.height'"),
     ("zero decimation", "[blocks.ref]", "[outputs]\ndecimation = 0\n\n[blocks.ref]", "outputs.decimation: must be > 0"),
+    ("interval off the tick", "[blocks.ref]", "[outputs]\ninterval = 0.0015\n\n[blocks.ref]",
+     "outputs.interval: must be a multiple of the base tick"),
+    ("interval and decimation", "[blocks.ref]", "[outputs]\ninterval = 0.002\ndecimation = 2\n\n[blocks.ref]",
+     "outputs.interval: give either interval or decimation"),
     ("bad TOML", "[blocks.pid]", "[blocks.pid", "invalid TOML"),
 ]
 
