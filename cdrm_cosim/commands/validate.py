@@ -18,11 +18,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     for experiment in load_from_arguments(args):
         parts = experiment.parts
-        blocks = sum(len(p.simulation.blocks) for p in parts)
-        connections = sum(len(p.simulation.connections) for p in parts)
-        print(f"{experiment.path}: ok — {blocks} blocks, {connections} connections, "
-              f"base tick {experiment.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s, "
-              f"{len(parts)} independent part{'s' if len(parts) > 1 else ''} (each stepped as its own simulation)")
+        blocks = {name for p in parts for name in p.simulation.blocks}
+        connections = {str(c) for p in parts for c in p.simulation.connections}
+        split = (f", {len(parts)} independent parts (each stepped as its own simulation)" if len(parts) > 1 else "")
+        print(f"{experiment.path}: ok — {len(blocks)} blocks, {len(connections)} connections, "
+              f"base tick {experiment.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s{split}")
         for part in parts:
             simulation = part.simulation
             print(f"  part {part.name!r}: base tick {simulation.tick_ns / 1e6:g} ms")
