@@ -2,8 +2,13 @@
 with provenance and status, figures at the end.
 
 ``results.csv``: ``time`` (s) first, then one column per recorded signal element
-(``block.port`` or ``block.port[i]``); units are in ``run.json``. Every row is flushed as it
-is written, so a failed or interrupted run keeps all rows up to its last completed tick.
+(``block.port`` or ``block.port[i]``); units are in ``run.json``. The experiment's
+independent parts (:mod:`cdrm_cosim.orchestrator.parts`) are stepped in turns of
+``CHUNK_NS`` of simulated time, and a row is written, and flushed, once every part still
+running has passed it: a failed or interrupted run keeps all rows up to its last completed
+tick; a part that fails leaves its columns empty (``nan``) from then on while the others
+run to the end. ``run.json`` has the status, reason and real-time factor of the run and of
+each part.
 """
 
 from __future__ import annotations
