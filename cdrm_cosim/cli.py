@@ -12,7 +12,8 @@ from typing import Sequence
 
 from cdrm_cosim import __version__
 from cdrm_cosim.commands import COMMANDS
-from cdrm_cosim.config import ConfigError, UsageError
+from cdrm_cosim.errors import UsageError
+from plant_models.datafiles import ConfigError
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,8 +1,11 @@
 """Experiment files (TOML, data only): parse, validate, and build the simulation.
 
-    [experiment]   name, description, duration (s), seed, coupling ("jacobi"|"gauss-seidel")
+    [experiment]   name, description, duration (s), seed, coupling (a name of ``COUPLINGS``)
     [plant]        robot, fidelity, period (s), start = {…}: the robot's plant FMU(s), signals plant.PORT
     [plants.NAME]  the same for several plants in one experiment (signals NAME.PORT)
+    [variants.LEVEL]  how the experiment is wired at each plant fidelity level it supports:
+                   drop = [blocks absent at that level], blocks = {added or changed blocks},
+                   connections = [added connections] (see :func:`apply_variant`)
     [blocks.NAME]  type = "<built-in block type>", period (s), [blocks.NAME.params] …
                    or fmu = "path.fmu" (relative to the experiment file), period, [blocks.NAME.start] …
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
@@ -25,15 +28,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError
-from cdrm_cosim.blocks import registered_block_types
-from cdrm_cosim.config import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml_extending
+from cdrm_cosim.orchestrator.coupling import COUPLINGS
 from cdrm_cosim.orchestrator.parts import independent_parts
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tick, seconds_to_ns
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
-from cdrm_cosim.plant_groups import PlantGroup, build_plant
+from cdrm_cosim.plant_groups import PlantGroup, PlantSection, build_plant
 from plant_models.catalog import ensure_plant_fmu, plant_names
+from plant_models.datafiles import ConfigError, checked, deep_merge, from_table, non_negative, positive, read_toml_extending
 from plant_models.fmugen import CompilerNotFoundError
 
 _SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
@@ -49,7 +53,7 @@ class ExperimentSection:
     duration: float = checked(positive)
     description: str = ""
     seed: int = 0
-    coupling: str = checked(_one_of("jacobi", "gauss-seidel"), default="jacobi")
+    coupling: str = checked(_one_of(*COUPLINGS), default="jacobi")
     profile: bool = False  #: time every block's steps; the means go to run.json
 
 
@@ -65,16 +69,17 @@ class BlockSpec:
 
 
 @dataclass(frozen=True)
-class PlantSection:
-    """The robot's plant FMU(s): ``robot`` (true parameters, a robot name or file relative to
-    the experiment), ``fidelity`` (joint-torque | ideal-cable | motor-cable | split), period,
-    FMU start values (parameters such as ``payload_mass``). Signals are ``plant.PORT`` at
-    every fidelity; ``split`` is two FMUs (``plant_drive``, ``plant_arm``) coupled inside."""
+class VariantSection:
+    """How the experiment is wired at one plant fidelity level (Simulink's variant subsystems):
+    the blocks ``drop``-ped at that level (with every connection, recorded signal, event and
+    report entry that names them), the ``blocks`` added (or changed, key by key) and the
+    ``connections`` added; ``like`` starts from another level's variant. An empty table
+    declares a level wired as the file is."""
 
-    robot: str
-    fidelity: str
-    period: float = checked(positive)
-    start: dict[str, Any] = field(default_factory=dict)
+    like: str | None = None
+    drop: tuple[str, ...] = ()
+    blocks: dict[str, dict] = field(default_factory=dict)
+    connections: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -133,6 +138,7 @@ class ExperimentFile:
     events: tuple[EventSpec, ...] = ()
     outputs: OutputsSection = field(default_factory=OutputsSection)
     report: ReportSection | None = None
+    variants: dict[str, VariantSection] = field(default_factory=dict)
 
 
 @dataclass
@@ -163,6 +169,10 @@ class Experiment:
     tick_ns: int
     #: the results.csv row interval (ns), a multiple of the base tick
     record_ns: int
+    #: the plant fidelity level the experiment runs at (None without robot plants, or when
+    #: its plants are at different levels) and the levels it declares
+    fidelity: str | None = None
+    levels: tuple[str, ...] = ()
 
     def block(self, name: str) -> Block:
         """A block by name (a copied source: the first part's copy)."""
@@ -244,12 +254,102 @@ def _ns(seconds: float, path: Path, key: str) -> int:
         raise ConfigError(path, err.key, err.reason) from None
 
 
+def _plant_tables(table: dict) -> list[tuple[str, dict]]:
+    """The robot plants' tables with their keys (``plant``, ``plants.NAME``)."""
+    plants = [("plant", table["plant"])] if isinstance(table.get("plant"), dict) else []
+    plants += [(f"plants.{name}", t) for name, t in table.get("plants", {}).items() if isinstance(t, dict)]
+    return plants
+
+
+def _named_block(signal: str) -> str:
+    """The block a ``block.port`` text names (the text itself when it has no dot)."""
+    return signal.split(".", 1)[0].strip()
+
+
+def apply_variant(table: dict, variant: VariantSection, level: str, path: Path) -> dict:
+    """The experiment table wired for ``level``: ``variant.drop`` removes those blocks and every
+    connection, recorded signal, event and report entry naming them; ``variant.blocks`` adds
+    blocks (or changes an existing one key by key); ``variant.connections`` are appended."""
+    key = f"variants.{level}"
+    blocks = dict(table.get("blocks", {}))
+    for i, name in enumerate(variant.drop):
+        if name not in blocks:
+            raise ConfigError(path, f"{key}.drop[{i}]", f"no block named {name!r} in [blocks]")
+        del blocks[name]
+    dropped = set(variant.drop)
+    wired = {**table, "blocks": deep_merge(blocks, variant.blocks)}
+    wired["connections"] = [c for c in table.get("connections", [])
+                            if not isinstance(c, str) or not {_named_block(side) for side in c.split("->")} & dropped]
+    wired["connections"] += list(variant.connections)
+    outputs = table.get("outputs", {})
+    if isinstance(outputs.get("signals"), list):
+        wired["outputs"] = {**outputs, "signals": [s for s in outputs["signals"]
+                                                   if not isinstance(s, str) or _named_block(s) not in dropped]}
+    wired["events"] = [e for e in table.get("events", [])
+                       if not isinstance(e, dict) or _named_block(str(e.get("target", ""))) not in dropped]
+    report = table.get("report")
+    if isinstance(report, dict):
+        keep = lambda entry: {k: v for k, v in entry.items()  # noqa: E731
+                              if k in ("label", "reference", "title") or not isinstance(v, str)
+                              or _named_block(v) not in dropped}
+        wired["report"] = {**keep(report), "loops": [keep(loop) if isinstance(loop, dict) else loop
+                                                      for loop in report.get("loops", [])]}
+    wired.pop("variants", None)
+    return wired
+
+
+def select_level(table: dict, spec: ExperimentFile, path: Path, fidelity: str | None) -> tuple[dict, str | None, tuple[str, ...]]:
+    """The experiment table at the plant fidelity level it runs at — ``fidelity`` (the
+    ``--fidelity`` flag) or the level of its plants — wired by that level's variant, the
+    level, and the levels the experiment declares (its ``[variants]``, or without any the one
+    level of its plants). An undeclared level is a ConfigError naming the declared ones."""
+    plants = _plant_tables(table)
+    if not plants:
+        if fidelity is not None:
+            raise ConfigError(path, "--fidelity", "the experiment has no robot plant ([plant] or [plants.NAME])")
+        if spec.variants:
+            raise ConfigError(path, "variants", "variants choose a plant fidelity level, but there is no robot plant")
+        return table, None, ()
+    file_levels = {t.get("fidelity") for _key, t in plants}
+    declared = tuple(spec.variants) if spec.variants else tuple(file_levels) if len(file_levels) == 1 else ()
+    for key, plant in plants:
+        if spec.variants and plant.get("fidelity") not in spec.variants:
+            raise ConfigError(path, f"{key}.fidelity", f"level {plant.get('fidelity')!r} has no [variants] table "
+                                                       f"(declared: {', '.join(declared)})")
+    if fidelity is not None and fidelity not in declared:
+        raise ConfigError(path, "--fidelity", f"level {fidelity!r} is not declared by this experiment (declared: "
+                                              f"{', '.join(declared) or 'none: its plants are at different levels'}); "
+                                              f"a [variants.{fidelity}] table declares it")
+    level = fidelity or (next(iter(file_levels)) if len(file_levels) == 1 else None)
+    if fidelity is not None:
+        for key, _plant in plants:
+            nested: dict = {"fidelity": fidelity}
+            for part in reversed(key.split(".")):
+                nested = {part: nested}
+            table = deep_merge(table, nested)
+    if spec.variants:
+        variant, like = spec.variants[level], level
+        for _ in spec.variants:
+            if variant.like is None:
+                break
+            if variant.like not in spec.variants:
+                raise ConfigError(path, f"variants.{like}.like", f"no variant {variant.like!r} (declared: {', '.join(declared)})")
+            base, like = spec.variants[variant.like], variant.like
+            variant = VariantSection(base.like, base.drop + variant.drop, deep_merge(base.blocks, variant.blocks),
+                                     base.connections + variant.connections)
+        else:
+            raise ConfigError(path, f"variants.{level}.like", "a cycle of 'like' variants")
+        table = apply_variant(table, variant, level, path)
+    return table, level, declared
+
+
 def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str | None = None) -> Experiment:
     """Read, validate and build an experiment; raises ConfigError on any problem.
-    ``fidelity`` replaces the fidelity of every plant."""
+    ``fidelity`` runs every plant at that level, wired as the experiment declares it."""
     path = Path(path)
     raw = read_toml_extending(path, lambda name, directory: directory / name)
     table = apply_overrides(raw, list(overrides), path)
+    table, level, levels = select_level(table, from_table(ExperimentFile, table, path), path, fidelity)
     spec: ExperimentFile = from_table(ExperimentFile, table, path)
     plant_specs = dict(spec.plants)
     if spec.plant is not None:
@@ -258,14 +358,12 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
         plant_specs = {"plant": spec.plant, **plant_specs}
     if not spec.blocks and not plant_specs:
         raise ConfigError(path, "blocks", "an experiment needs at least one block")
-    if fidelity is not None and not plant_specs:
-        raise ConfigError(path, "--fidelity", "the experiment has no [plant] table")
     blocks: dict[str, Block] = {}
     connections: list[Connection] = []
     groups: dict[str, PlantGroup] = {}
     for name, plant_spec in plant_specs.items():
         key = "plant" if name == "plant" else f"plants.{name}"
-        group, internal = build_plant(name, plant_spec, path, fidelity, _ns(plant_spec.period, path, f"{key}.period"))
+        group, internal = build_plant(name, plant_spec, path, _ns(plant_spec.period, path, f"{key}.period"))
         groups[name] = group
         blocks.update(group.blocks)
         connections.extend(internal)
@@ -362,8 +460,8 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
     for event in events:
         if event.time_ns % tick_ns:
             raise ConfigError(path, "events", f"event time {event.time_ns / 1e9:g} s is not on the base tick")
-    content_hash = hashlib.sha256(path.read_bytes() + repr(sorted(overrides)).encode()).hexdigest()
-    return Experiment(path, spec, table, content_hash, parts, signals, duration_ns, tick_ns, record_ns)
+    content_hash = hashlib.sha256(path.read_bytes() + repr((sorted(overrides), fidelity)).encode()).hexdigest()
+    return Experiment(path, spec, table, content_hash, parts, signals, duration_ns, tick_ns, record_ns, level, levels)
 
 
 def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], groups: dict[str, PlantGroup],

@@ -1,86 +1,90 @@
 """Robot plants in an experiment: the FMU block(s) of a robot at a fidelity level, named as
-one plant (``NAME.PORT``) whether it is one FMU or the split drive + arm pair."""
+one plant (``NAME.PORT``) whether the level is one FMU or several coupled inside (the split
+drive + arm). The robot file names its family, and the family's level its FMUs and their
+internal couplings (:mod:`plant_models.family`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock
-from cdrm_cosim.config import ConfigError
 from cdrm_cosim.orchestrator.schedule import Connection
 from plant_models.catalog import FMU_DIR
+from plant_models.datafiles import ConfigError, checked, positive
+from plant_models.export import ensure_fmu
 from plant_models.fmugen import CompilerNotFoundError
-
-if TYPE_CHECKING:
-    from cdrm_cosim.experiment import PlantSection
+from plant_models.robot_files import load_robot_file
 
 
-#: internal couplings of the split plant: (drive output, arm input) and (arm output, drive input)
-SPLIT_COUPLING = (
-    ("drive", "cable_payout", "arm", "cable_payout"),
-    ("drive", "cable_payout_velocity", "arm", "cable_payout_velocity"),
-    ("arm", "cable_tension", "drive", "cable_tension"),
-)
+@dataclass(frozen=True)
+class PlantSection:
+    """A ``[plant]`` / ``[plants.NAME]`` table: ``robot`` (the true parameters: a robot name or
+    a file relative to the experiment), ``fidelity`` (a level of the robot's family), period,
+    FMU start values (parameters such as ``payload_mass``). Signals are ``NAME.PORT`` at every
+    level; a level of several FMUs names them ``NAME_ROLE`` (``plant_drive``, ``plant_arm``)."""
+
+    robot: str
+    fidelity: str
+    period: float = checked(positive)
+    start: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
 class PlantGroup:
-    """A plant's FMU blocks: one, or the split pair ``NAME_drive`` and ``NAME_arm``."""
+    """A plant's FMU blocks by role, in stepping order; a name several have is the last one's."""
 
     name: str
     blocks: dict[str, Block]
+    #: roles of the level's internal-coupling inputs: (role, input)
+    coupled_inputs: frozenset[tuple[str, str]] = frozenset()
+    roles: dict[str, str] = field(default_factory=dict)  #: block name → role
 
     def resolve(self, port: str, kind: str) -> str | None:
-        """The block providing ``NAME.port`` (the arm first; coupled inputs are internal)."""
+        """The block providing ``NAME.port`` (the last role first; coupled inputs are internal)."""
         if len(self.blocks) == 1:
             return self.name
-        for part in ("arm", "drive"):
-            block = self.blocks[f"{self.name}_{part}"]
+        for block in reversed(list(self.blocks.values())):
             ports = block.outputs if kind == "output" else block.inputs
-            internal = kind == "input" and any(c[2:] == (part, port) for c in SPLIT_COUPLING)
+            internal = kind == "input" and (self.roles[block.name], port) in self.coupled_inputs
             if port in ports and not internal:
                 return block.name
         return None
 
     def owner_of_variable(self, variable: str) -> str:
-        """The FMU block with that variable (the arm when both have it)."""
+        """The FMU block with that variable (the last role when several have it)."""
         owners = [n for n, b in self.blocks.items() if variable in b.variables]
         return owners[-1] if owners else next(iter(self.blocks))
 
 
-def build_plant(
-    name: str, spec: PlantSection, path: Path, fidelity: str | None, period_ns: int
-) -> tuple[PlantGroup, list[Connection]]:
-    """The plant FMU block(s) of a robot at a fidelity, built into fmus/ on first use."""
-    from plant_models.cdrm_plant.definitions import LEVELS
-    from plant_models.cdrm_plant.export import ensure_fmu
-
+def build_plant(name: str, spec: PlantSection, path: Path, period_ns: int) -> tuple[PlantGroup, list[Connection]]:
+    """The plant FMU block(s) of a robot at ``spec.fidelity``, built into fmus/ on first use,
+    and the level's internal connections."""
     key = "plant" if name == "plant" else f"plants.{name}"
-    level = fidelity or spec.fidelity
-    if level not in LEVELS:
-        where = "--fidelity" if fidelity else f"{key}.fidelity"
-        raise ConfigError(path, where, f"unknown fidelity {level!r} (known: {', '.join(LEVELS)})")
     robot = spec.robot
     if robot.endswith(".toml") and not Path(robot).is_absolute():
         robot = str((path.parent / robot).resolve())
     try:
-        fmu_paths = ensure_fmu(robot, level, FMU_DIR)
+        robot_file = load_robot_file(robot)
+        level = robot_file.family.level(spec.fidelity)
+        fmu_paths = ensure_fmu(robot_file, spec.fidelity, FMU_DIR)
+    except KeyError as err:
+        raise ConfigError(path, f"{key}.fidelity", err.args[0]) from None
     except CompilerNotFoundError as err:
         raise ConfigError(path, f"{key}.fidelity", str(err)) from None
     except ConfigError as err:
         raise ConfigError(path, f"{key}.robot", str(err)) from None
-    names = [name] if len(fmu_paths) == 1 else [f"{name}_drive", f"{name}_arm"]
-    group = PlantGroup(name, {n: FmuBlock(n, period_ns, p) for n, p in zip(names, fmu_paths)})
+    block_names = {role: name if len(fmu_paths) == 1 else f"{name}_{role}" for role in fmu_paths}
+    blocks = {block_names[role]: FmuBlock(block_names[role], period_ns, fmu) for role, fmu in fmu_paths.items()}
+    group = PlantGroup(name, blocks, frozenset((to_role, port) for _a, _p, to_role, port in level.couplings),
+                       {block: role for role, block in block_names.items()})
     for variable, value in spec.start.items():
         owners = [b for b in group.blocks.values() if variable in b.variables]
         if not owners:
-            raise ConfigError(path, f"{key}.start.{variable}", f"no FMU variable {variable!r} at fidelity {level!r}")
+            raise ConfigError(path, f"{key}.start.{variable}", f"no FMU variable {variable!r} at fidelity {spec.fidelity!r}")
         for block in owners:
             block.start_values[variable] = value
-    internal = []
-    if len(names) == 2:
-        internal = [Connection(f"{name}_{a}", ap, f"{name}_{b}", bp) for a, ap, b, bp in SPLIT_COUPLING]
+    internal = [Connection(block_names[a], a_port, block_names[b], b_port) for a, a_port, b, b_port in level.couplings]
     return group, internal

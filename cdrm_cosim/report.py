@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from cdrm_cosim.config import UsageError  # noqa: E402
+from cdrm_cosim.errors import UsageError  # noqa: E402
 
 
 @dataclass(frozen=True)

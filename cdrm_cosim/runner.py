@@ -254,6 +254,9 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         "rows": rows.rows,
         "duration_s": end_ns / 1e9,
         "base_tick_s": experiment.tick_ns / 1e9,
+        # the plant fidelity level the run used, and the levels the experiment declares
+        "fidelity": experiment.fidelity,
+        "fidelity_levels": list(experiment.levels),
         "coupling": experiment.spec.experiment.coupling,
         "seed": experiment.spec.experiment.seed,
         "wall_time_s": wall,

@@ -4,7 +4,7 @@ numba kernels are cached on disk after the first run)."""
 import numpy as np
 import pytest
 
-from cdrm_cosim.models import cdrm
+from cdrm_cosim.families.cdrm import model as cdrm
 
 
 @pytest.fixture(scope="session", params=["cdrm8", "cdrm16"])

@@ -4,7 +4,7 @@ the physics of the torque map."""
 import numpy as np
 import pytest
 
-from cdrm_cosim.models import cdrm_kernels
+from cdrm_cosim.families.cdrm import kernels as cdrm_kernels
 
 
 def _gravity_torque(robot, q, payload=0.0):

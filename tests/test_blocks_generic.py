@@ -12,7 +12,7 @@ import pytest
 
 import cdrm_cosim.blocks.generic  # noqa: F401  (registers the block types)
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES
-from cdrm_cosim.config import ConfigError, from_table
+from plant_models.datafiles import ConfigError, from_table
 
 FILE = Path("experiment.toml")
 

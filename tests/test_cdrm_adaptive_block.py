@@ -15,9 +15,9 @@ from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.cdrm.adaptive import AdaptiveController
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.blocks.generic.sources import QuinticSource
-from cdrm_cosim.config import ConfigError, from_table
-from cdrm_cosim.models import cdrm_regressor as reg
-from cdrm_cosim.models.cdrm_pinocchio import build_model
+from plant_models.datafiles import ConfigError, from_table
+from cdrm_cosim.families.cdrm import regressor as reg
+from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 from cdrm_cosim.orchestrator.schedule import Connection
 from cdrm_cosim.orchestrator.simulation import Simulation
 from plant_models.cdrm_plant.export import ensure_fmu
@@ -67,7 +67,7 @@ def test_true_parameters_and_zero_error_give_inverse_dynamics(robot, rng, payloa
 
 
 def _pinocchio_slotine_li(robot, q, qd, qd_r, qdd_r):
-    """Y by MODELS.md's polarisation of Pinocchio's joint-torque regressor (independent of ours)."""
+    """Y by the polarisation identity (docs/families/cdrm.md) of Pinocchio's joint-torque regressor (independent of ours)."""
     model = build_model(robot)
     data = model.createData()
     zero = np.zeros(robot.n_dof)

@@ -10,7 +10,7 @@ from cdrm_cosim.blocks.cdrm.allocator import TensionAllocator
 from cdrm_cosim.blocks.cdrm.motor_loop import MotorLoop
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES
-from cdrm_cosim.config import ConfigError, from_table
+from plant_models.datafiles import ConfigError, from_table
 from cdrm_cosim.orchestrator.schedule import Connection
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
 from plant_models.cdrm_plant.export import ensure_fmu

@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cdrm_cosim.models.cdrm_pinocchio import build_model
+from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 
 
 @pytest.mark.parametrize("payload", [0.0, 0.5])

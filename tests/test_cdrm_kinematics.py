@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.linalg import logm
 
-from cdrm_cosim.models import cdrm_kernels
+from cdrm_cosim.families.cdrm import kernels as cdrm_kernels
 
 
 def _central_difference(function, q, step=1e-6):

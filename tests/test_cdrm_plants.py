@@ -17,8 +17,8 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from cdrm_cosim.models import cdrm
-from cdrm_cosim.models.cdrm_pinocchio import build_model
+from cdrm_cosim.families.cdrm import model as cdrm
+from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 from plant_models.cdrm_plant import ensure_fmu, export_fmus
 
 KINDS = ["joint_torque", "ideal_cable", "motor_cable", "split_drive", "split_arm"]

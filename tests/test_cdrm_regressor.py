@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from cdrm_cosim.models import cdrm_regressor as reg
-from cdrm_cosim.models.cdrm_pinocchio import build_model
+from cdrm_cosim.families.cdrm import regressor as reg
+from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 
 
 def _states(rng, n, count=5):
@@ -106,7 +106,7 @@ def test_slotine_li_regressor_matches_pinocchio_M_C_G(robot, rng):
 
 
 def test_slotine_li_regressor_is_the_polarisation_of_the_standard_one(cdrm8, rng):
-    """MODELS.md: Y = Y0(q, 0, q̈_r) + ¼[Y0(q, q̇ + q̇_r, 0) - Y0(q, q̇ - q̇_r, 0)] (body columns)."""
+    """Polarisation (docs/families/cdrm.md): Y = Y0(q, 0, q̈_r) + ¼[Y0(q, q̇ + q̇_r, 0) - Y0(q, q̇ - q̇_r, 0)] (body columns)."""
     regressor = reg.Regressor(cdrm8)
     n = cdrm8.n_dof
     zero = np.zeros(n)

@@ -4,11 +4,11 @@ the hole friction against the energy balance."""
 import numpy as np
 import pytest
 
-from cdrm_cosim.models import cdrm
+from cdrm_cosim.families.cdrm import model as cdrm
 
 
 def test_wrench_route_equals_virtual_work_without_friction(robot, rng):
-    """τ = -J_L(q)ᵀ t: two independent implementations of one physics (MODELS.md §1)."""
+    """τ = -J_L(q)ᵀ t: two independent implementations of one physics (docs/families/cdrm.md)."""
     for _ in range(10):
         q = rng.uniform(-0.9, 0.9, robot.n_dof)
         tension = rng.uniform(0.0, 400.0, robot.n_cables)
@@ -65,7 +65,7 @@ def test_capstan_factor_of_a_single_bend(tmp_path, cdrm8):
 def test_allocator_map_equals_the_hole_by_hole_wrench_route(robot, rng):
     """The allocator's one-force-per-crossing map against the full sum of hole wrenches,
     hole friction included, in moving states."""
-    from cdrm_cosim.models import cdrm_kernels
+    from cdrm_cosim.families.cdrm import kernels as cdrm_kernels
 
     f, g = robot.params.friction, robot.params.geometry
     for _ in range(10):

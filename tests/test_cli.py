@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cdrm_cosim.models import cdrm
+from cdrm_cosim.families.cdrm import model as cdrm
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 
@@ -29,7 +29,7 @@ def test_inverse_dynamics_writes_tensions_csv(tmp_path):
     assert done.returncode == 0, done.stderr
     table = pd.read_csv(tmp_path / "tensions.csv")
     robot = cdrm.load_robot("cdrm8")
-    assert list(table.columns) == ["time", *robot.joint_names, *robot.cable_names]
+    assert list(table.columns) == ["time", *robot.dof_names, *robot.cable_names]
     assert len(table) == 201
     np.testing.assert_allclose(table["time"].to_numpy(), np.arange(201) / 100.0)
     # the written tensions reproduce the written joint torques through the wrench route
@@ -37,7 +37,7 @@ def test_inverse_dynamics_writes_tensions_csv(tmp_path):
     for i in (0, 57, 133, 200):
         q, qd, _ = trajectory.evaluate(table["time"][i])
         torque = robot.cable_torques(q, table[robot.cable_names].to_numpy()[i], robot.cable_velocities(q, qd))
-        np.testing.assert_allclose(torque, table[robot.joint_names].to_numpy()[i], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(torque, table[robot.dof_names].to_numpy()[i], rtol=1e-9, atol=1e-12)
     assert table[robot.cable_names].to_numpy().min() >= robot.t_min - 1e-9
     metadata = json.loads((tmp_path / "tensions.json").read_text())
     assert metadata["units"]["cable1_1"] == "N" and metadata["units"]["u1_pitch"] == "N*m"

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from cdrm_cosim.config import ConfigError
-from cdrm_cosim.models import cdrm
-from cdrm_cosim.models.cdrm_parameters import ROBOTS_DIR, shipped_robot_names
+from plant_models.datafiles import ConfigError
+from cdrm_cosim.families.cdrm import model as cdrm
+from plant_models.families.cdrm.parameters import ROBOTS_DIR, shipped_robot_names
 
 CDRM8 = Path(str(ROBOTS_DIR / "cdrm8.toml")).read_text()
 

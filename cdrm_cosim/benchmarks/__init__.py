@@ -1,12 +1,17 @@
 """Benchmarks run by ``cdrm-cosim bench TARGET``: printed tables, never pass/fail.
 
-Each module has ``add_arguments(parser)`` and ``run(args)`` returning JSON-able rows.
+Each module has ``add_arguments(parser)`` and ``run(args)`` returning JSON-able rows; the
+generic targets are here, each robot family adds its own (``Family.benchmarks``).
 """
 
-from cdrm_cosim.benchmarks import fmu_step, inverse_dynamics, orchestrator
+from cdrm_cosim.benchmarks import orchestrator
 
-TARGETS = {
-    "inverse-dynamics": inverse_dynamics,
-    "fmus": fmu_step,
-    "orchestrator": orchestrator,
-}
+
+def targets() -> dict:
+    """Every benchmark target by name: the generic ones, then every family's."""
+    from cdrm_cosim.family import families
+
+    found = {"orchestrator": orchestrator}
+    for family in families().values():
+        found.update(family.benchmarks)
+    return found

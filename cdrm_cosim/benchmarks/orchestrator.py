@@ -1,6 +1,7 @@
-"""Orchestrator overhead: µs per tick for chains of 1, 4 and 16 no-op Python blocks, and the
-cdrm8 motor-cable FMU stepped through the orchestrator against a minimal hand-written fmpy
-loop over the same FMU (target ≤ 1.5×)."""
+"""Orchestrator overhead: µs per tick for chains of 1, 4 and 16 no-op Python blocks, and a
+plant FMU (a robot's level with ``--robot``/``--fidelity``, e.g. cdrm8 motor-cable; else the
+generated mass-spring example) stepped through the orchestrator against a minimal
+hand-written fmpy loop over the same FMU (target ≤ 1.5×)."""
 
 from __future__ import annotations
 
@@ -20,8 +21,9 @@ from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.blocks.python_block import PythonBlock
 from cdrm_cosim.orchestrator.schedule import Connection
 from cdrm_cosim.orchestrator.simulation import Simulation
-from plant_models.catalog import FMU_DIR
-from plant_models.cdrm_plant.export import ensure_fmu
+from cdrm_cosim.errors import UsageError
+from plant_models.catalog import FMU_DIR, ensure_plant_fmu
+from plant_models.export import ensure_fmu
 
 TICK_NS = 1_000_000
 
@@ -43,6 +45,21 @@ class _PassThrough(PythonBlock):
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per measurement (default 2)")
     parser.add_argument("--repeat", type=int, default=3, help="repetitions; the best is reported (default 3)")
+    parser.add_argument("--robot", help="time this robot's plant FMU (default: the generated mass-spring example)")
+    parser.add_argument("--fidelity", default="motor-cable", help="the robot's plant level (default motor-cable; "
+                                                                   "a level of one FMU)")
+
+
+def _plant_fmu(args: argparse.Namespace) -> Path:
+    if args.robot is None:
+        return ensure_plant_fmu("examples/mass_spring_damper")
+    try:
+        roles = ensure_fmu(args.robot, args.fidelity, FMU_DIR)
+    except KeyError as err:
+        raise UsageError(f"--fidelity: {err.args[0]}") from None
+    if len(roles) != 1:
+        raise UsageError(f"--fidelity: {args.fidelity!r} is {len(roles)} FMUs; choose a level of one FMU")
+    return next(iter(roles.values()))
 
 
 def _best_of(repeat: int, function) -> float:
@@ -108,7 +125,7 @@ def run(args: argparse.Namespace) -> list[dict]:
         seconds = _best_of(args.repeat, lambda: _chain_seconds(n, ticks))
         rows.append({"blocks": n, "us_per_tick": 1e6 * seconds / ticks})
         print(f"| {n} | {1e6 * seconds / ticks:.2f} | {1e6 * seconds / ticks / n:.2f} |")
-    path = ensure_fmu("cdrm8", "motor-cable", FMU_DIR)[0]
+    path = _plant_fmu(args)
     orchestrated = _best_of(args.repeat, lambda: _orchestrated_fmu_seconds(path, ticks))
     hand = _best_of(args.repeat, lambda: _hand_loop_seconds(path, ticks))
     ratio = orchestrated / hand

@@ -1,4 +1,4 @@
-"""The block contract: the one abstraction the orchestrator knows (ARCHITECTURE.md).
+"""The block contract: the one abstraction the orchestrator knows (docs/architecture.md).
 
 A block — a plant FMU or a Python controller — has named input and output ports (scalars or
 arrays of float64, SI units), parameters, a period (its sample time, integer nanoseconds) and

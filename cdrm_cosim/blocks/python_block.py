@@ -22,7 +22,7 @@ A block type is a :class:`PythonBlock` subclass registered under a name::
             np.clip(self.inputs["u"], self.params.lower, self.params.upper, out=self.outputs["y"])
 
 The experiment file's parameter table for the block is validated against ``Parameters``
-with :func:`cdrm_cosim.config.from_table` (unknown keys, types, value checks: one-line errors).
+with :func:`plant_models.datafiles.from_table` (unknown keys, types, value checks: one-line errors).
 """
 
 from __future__ import annotations

@@ -7,16 +7,16 @@ import argparse
 import json
 from pathlib import Path
 
-from cdrm_cosim.benchmarks import TARGETS
+from cdrm_cosim.benchmarks import targets
 
 NAME = "bench"
-HELP = "benchmarks: " + ", ".join(TARGETS)
+HELP = "benchmarks of the toolchain and of every robot family (printed, never pass/fail)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    targets = parser.add_subparsers(dest="target", metavar="TARGET", required=True, parser_class=type(parser))
-    for name, module in TARGETS.items():
-        target = targets.add_parser(name, help=module.__doc__.splitlines()[0], description=module.__doc__)
+    subparsers = parser.add_subparsers(dest="target", metavar="TARGET", required=True, parser_class=type(parser))
+    for name, module in targets().items():
+        target = subparsers.add_parser(name, help=module.__doc__.splitlines()[0], description=module.__doc__)
         module.add_arguments(target)
         target.add_argument("--json", type=Path, help="also write the measured rows to this JSON file")
         target.set_defaults(bench=module)

@@ -1,7 +1,8 @@
-"""Tensions along the robot's quintic reference motion (paper Fig. 9): inverse dynamics,
-cable map with hole friction, and tension allocation at every sample.
+"""Tensions along a robot's reference motion (its robot file's ``[reference_motion]``; for the
+CDRM the paper's Fig. 9): inverse dynamics, the structure matrix with cable friction, and
+tension allocation at every sample.
 
-Writes OUT/tensions.csv (time in s, required joint torques in N·m, cable tensions in N) and
+Writes OUT/tensions.csv (time in s, the required generalised forces, cable tensions in N) and
 OUT/tensions.json (units, robot, allocation status, infeasible samples, wall time).
 """
 
@@ -16,12 +17,13 @@ import numpy as np
 from tqdm import tqdm
 
 from cdrm_cosim import __version__
-from cdrm_cosim.config import UsageError
-from cdrm_cosim.models import cdrm
+from cdrm_cosim.cable.protocol import CableRobot
+from cdrm_cosim.errors import UsageError
+from cdrm_cosim.family import load_model
 from cdrm_cosim.results import CsvStream
 
 NAME = "inverse-dynamics"
-HELP = "tensions along the quintic reference motion (paper Fig. 9)"
+HELP = "tensions along the robot file's reference motion (CDRM paper Fig. 9)"
 
 
 def positive_float(text: str) -> float:
@@ -35,23 +37,31 @@ def positive_float(text: str) -> float:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--robot", default="cdrm8", help="robot name or robot-file path (default cdrm8)")
+    parser.add_argument("--robot", required=True, help="robot name or robot-file path (cdrm-cosim list robots)")
     parser.add_argument("--duration", type=positive_float, help="motion duration in s (default: robot file)")
     parser.add_argument("--rate", type=positive_float, default=1000.0, help="samples per second (default 1000)")
     parser.add_argument("--payload", type=float, default=0.0, help="point mass at the tip in kg (default 0)")
-    parser.add_argument("--method", choices=["recursive", "monolithic"], default="recursive",
-                        help="allocation: the paper's Algorithm 1 (default) or one piqp QP")
+    parser.add_argument("--method", help="allocation method (default: the robot's first; e.g. recursive, qp, lp)")
     parser.add_argument("--out", type=Path, default=Path("runs/inverse-dynamics"), help="output directory")
 
 
 def run(args: argparse.Namespace) -> int:
     if args.payload < 0:
         raise UsageError(f"--payload: must be >= 0 kg, got {args.payload}")
-    robot = cdrm.load_robot(args.robot)
-    trajectory = robot.reference_trajectory(args.duration)
+    robot = load_model(args.robot)
+    if not isinstance(robot, CableRobot):
+        raise UsageError(f"--robot: {args.robot!r} is not a cable robot")
+    method = args.method or robot.allocation_methods[0]
+    if method not in robot.allocation_methods:
+        raise UsageError(f"--method: {method!r} is not a method of {robot.name} "
+                         f"(choose from {', '.join(robot.allocation_methods)})")
+    try:
+        trajectory = robot.reference_trajectory(args.duration)
+    except ValueError as err:
+        raise UsageError(f"--robot: {err}") from None
     n_samples = int(round(trajectory.duration * args.rate)) + 1
-    header = ["time", *robot.joint_names, *robot.cable_names]
-    units = {"time": "s", **{n: "N*m" for n in robot.joint_names}, **{n: "N" for n in robot.cable_names}}
+    header = ["time", *robot.dof_names, *robot.cable_names]
+    units = {"time": "s", **{n: robot.force_unit for n in robot.dof_names}, **{n: "N" for n in robot.cable_names}}
     infeasible: list[dict] = []
     min_tension, max_tension = np.inf, -np.inf
     start = time.perf_counter()
@@ -60,11 +70,7 @@ def run(args: argparse.Namespace) -> int:
         for i in tqdm(range(n_samples), desc=f"{robot.name} inverse dynamics", unit="sample", delay=2.0):
             t = i / args.rate
             q, qd, qdd = trajectory.evaluate(t)
-            if args.method == "recursive":
-                result = robot.required_tensions(q, qd, qdd, payload=args.payload)
-            else:
-                tau = robot.inverse_dynamics(q, qd, qdd, payload=args.payload)
-                result = robot.allocate(q, tau, qd, method="monolithic")
+            result = robot.required_tensions(q, qd, qdd, payload=args.payload, method=method)
             if not result.ok:
                 infeasible.append({"time": t, "failed_joint": result.failed_joint, "needed_range": result.needed_range})
             min_tension = min(min_tension, result.tension.min())
@@ -76,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         "package_version": __version__,
         "robot": robot.name,
         "robot_file": str(robot.source),
-        "method": args.method,
+        "method": method,
         "payload_kg": args.payload,
         "duration_s": trajectory.duration,
         "rate_hz": args.rate,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cdrm_cosim.config import UsageError
+from cdrm_cosim.errors import UsageError
 from cdrm_cosim.figures import plot_run
 
 NAME = "plot"

@@ -23,10 +23,12 @@ def run(args: argparse.Namespace) -> int:
         split = (f", {len(parts)} independent parts (each stepped as its own simulation)" if len(parts) > 1 else "")
         print(f"{experiment.path}: ok — {len(blocks)} blocks, {len(connections)} connections, "
               f"base tick {experiment.tick_ns / 1e6:g} ms, {experiment.duration_ns / 1e9:g} s{split}")
+        if experiment.levels:
+            print(f"  plant fidelity: {experiment.fidelity or 'mixed'} (declared levels: {', '.join(experiment.levels)})")
         for part in parts:
             simulation = part.simulation
             print(f"  part {part.name!r}: base tick {simulation.tick_ns / 1e6:g} ms")
             print("    feed-through order: " + " -> ".join(b.name for b in simulation.feedthrough))
-            print("    stepped after the tick (" + simulation.coupling + "): "
+            print("    stepped after the tick (" + simulation.coupling_algorithm.name + "): "
                   + ", ".join(b.name for b in simulation.stateful))
     return 0

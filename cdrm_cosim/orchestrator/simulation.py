@@ -8,9 +8,10 @@ tick at t:
   2. due feed-through blocks (controllers, sources) read their inputs (the published values,
      held since the source's last update) and step, in dependency order;
   3. observers record the signals at t;
-  4. due non-feed-through blocks read their inputs and step from t to t + period — Jacobi
-     (all read, then all step) or Gauss-Seidel (in order, each reading the fresh outputs of
-     those stepped before it in this tick).
+  4. due non-feed-through blocks read their inputs and step from t to t + period, as the
+     coupling algorithm says (:mod:`~cdrm_cosim.orchestrator.coupling`: Jacobi — all read,
+     then all step — or Gauss-Seidel — in order, each reading the fresh outputs of those
+     stepped before it in this tick).
 A final tick at the end time publishes and records without stepping the non-feed-through
 blocks further.
 """
@@ -20,11 +21,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable, Collection, Protocol
 
 import numpy as np
 
 from cdrm_cosim.blocks.base import Block
+from cdrm_cosim.orchestrator.coupling import coupling_algorithm
 from cdrm_cosim.orchestrator.schedule import (
     Connection,
     base_tick,
@@ -57,8 +59,8 @@ class Simulation:
         events: list[Event] = (),
         coupling: str = "jacobi",
     ):
-        if coupling not in ("jacobi", "gauss-seidel"):
-            raise ValueError(f"coupling must be 'jacobi' or 'gauss-seidel', got {coupling!r}")
+        #: the coupling algorithm of the non-feed-through blocks (by name, see ``COUPLINGS``)
+        self.coupling_algorithm = coupling_algorithm(coupling)
         self.blocks = {block.name: block for block in blocks}
         self.connections = list(connections)
         self.events = sorted(events, key=lambda e: e.time_ns)
@@ -99,7 +101,7 @@ class Simulation:
         """The published value array of an output (updated in place as the run goes)."""
         return self.signals[(block, port)]
 
-    def _read(self, block: Block, stepped: set[str] = frozenset()) -> None:
+    def _read(self, block: Block, stepped: Collection[str] = ()) -> None:
         """Copy the block's inputs from their sources: published values, or — for sources
         already stepped in this tick under Gauss-Seidel — their fresh outputs."""
         for target, published, fresh, source in self._reads[block.name]:
@@ -199,7 +201,7 @@ class Simulation:
         the final tick (publish and record at the end time) and set ``finished``."""
         tick, end_ns = self.tick_ns, self.end_ns
         events, observers, progress = self._pending_events, self._observers, self._progress
-        gauss_seidel = self.coupling == "gauss-seidel"
+        couple = self.coupling_algorithm.step
         due, read = self._due_at, self._read
         t_ns = self.t_ns
         try:
@@ -220,17 +222,7 @@ class Simulation:
                 if t_ns >= end_ns:
                     self.finished = True
                     break
-                if gauss_seidel:
-                    stepped: set[str] = set()
-                    for block, dt in stepping:
-                        read(block, stepped)
-                        block.step(t, dt)
-                        stepped.add(block.name)
-                else:
-                    for block, _dt in stepping:
-                        read(block)
-                    for block, dt in stepping:
-                        block.step(t, dt)
+                couple(stepping, t, read)
                 t_ns += tick
                 if progress is not None and (t_ns // tick) % 64 == 0:
                     progress(t_ns)

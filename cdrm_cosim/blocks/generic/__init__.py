@@ -5,8 +5,8 @@
 - measurement: ``quantizer``, ``noise``, ``latency``, ``sample_hold``, ``sensor``
 
 Parameters: element-wise lists of 1 entry (broadcast) or n entries; cross-field errors are
-:class:`~cdrm_cosim.config.ParameterError`, turned into a one-line ConfigError by
-:func:`~cdrm_cosim.config.from_table`.
+:class:`~plant_models.datafiles.ParameterError`, turned into a one-line ConfigError by
+:func:`~plant_models.datafiles.from_table`.
 """
 
 from cdrm_cosim.blocks.generic import delay, measurement, pid, saturation, sources, transfer_function

@@ -5,8 +5,8 @@ entries. ``n`` is the block's ``size`` parameter when given, otherwise the lengt
 longest element-wise list (1 if all have one entry). A list of another length is an error.
 
 Cross-field checks run in the ``Parameters`` dataclasses' ``__post_init__`` and raise
-:class:`~cdrm_cosim.config.ParameterError`; ``from_table`` turns it into the usual one-line
-:class:`~cdrm_cosim.config.ConfigError` ``FILE: PREFIX.KEY: reason``.
+:class:`~plant_models.datafiles.ParameterError`; ``from_table`` turns it into the usual one-line
+:class:`~plant_models.datafiles.ConfigError` ``FILE: PREFIX.KEY: reason``.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from cdrm_cosim.config import ParameterError
+from plant_models.datafiles import ParameterError
 
 
 def element_count(params: Any, names: Iterable[str], size: int | None = None) -> int:

@@ -12,7 +12,7 @@ import numpy as np
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import checked, non_negative, positive
+from plant_models.datafiles import checked, non_negative, positive
 
 
 def quantize(u: np.ndarray, resolution: np.ndarray, out: np.ndarray) -> None:

@@ -12,7 +12,7 @@ from numba import njit
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError, broadcast, check_bounds, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import checked, non_negative, positive
+from plant_models.datafiles import checked, non_negative, positive
 
 _ANTI_WINDUP = ("conditional", "back_calculation", "none")
 

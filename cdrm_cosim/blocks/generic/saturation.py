@@ -11,7 +11,7 @@ import numpy as np
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import broadcast, check_bounds, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import checked, positive
+from plant_models.datafiles import checked, positive
 
 
 @register_block("saturation")

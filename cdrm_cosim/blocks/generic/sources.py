@@ -17,7 +17,7 @@ import numpy as np
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError, broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import checked, length, non_negative, positive
+from plant_models.datafiles import checked, length, non_negative, positive
 from cdrm_cosim.trajectories import QuinticTrajectory
 
 

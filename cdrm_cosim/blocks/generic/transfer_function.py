@@ -12,7 +12,7 @@ from scipy.signal import BadCoefficients
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
-from cdrm_cosim.config import checked, positive
+from plant_models.datafiles import checked, positive
 
 #: discretisation methods of control.c2d accepted here
 METHODS = ("zoh", "foh", "tustin", "bilinear", "euler", "backward_diff")

@@ -1,0 +1,92 @@
+"""Tension allocation shared by every cable robot (``docs/cable_layer.md``).
+
+Given the structure matrix A (generalised force per unit tension, n_dof × n_cables) and the
+required generalised force w, find tensions t with A·t = w and t_min ≤ t ≤ t_max:
+
+- ``"qp"``: min Σ t² (the minimum-norm distribution), one dense piqp QP;
+- ``"lp"``: min Σ t (the least total tension), scipy's HiGHS linear program.
+
+A family may add methods of its own (the CDRM's recursive per-joint allocation). An
+infeasible problem is never silent: the result's ``status`` is ``"infeasible"`` and the
+tensions are the solver's best attempt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import piqp
+from scipy.optimize import linprog, lsq_linear
+
+
+@dataclass(slots=True)
+class AllocationResult:
+    """Tensions (N) for one allocation; ``objective`` is the method's (Σ t² in N² for the QPs,
+    Σ t in N for the LP).
+
+    When ``status == "infeasible"``, the tensions still aim at the requested force but may
+    violate a bound; per-joint methods also name the first ``failed_joint`` (1-based, from
+    the base) and the (min, max) tension it would have needed (``needed_range``). ``torque``
+    is the generalised force (N·m or N) the tensions were allocated for.
+    """
+
+    tension: np.ndarray
+    status: str
+    objective: float
+    method: str
+    failed_joint: int | None = None
+    needed_range: tuple[float, float] | None = None
+    torque: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+
+def allocate_qp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float,
+                tolerance: float = 1e-11) -> AllocationResult:
+    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max, as one dense piqp QP."""
+    n_cables = structure.shape[1]
+    solver = piqp.DenseSolver()
+    solver.settings.eps_abs = tolerance
+    solver.settings.eps_rel = tolerance
+    solver.settings.max_iter = 500
+    solver.setup(
+        2.0 * np.eye(n_cables),
+        np.zeros(n_cables),
+        np.asfortranarray(structure),
+        np.asarray(force, dtype=float),
+        None,
+        None,
+        None,
+        np.full(n_cables, t_min),
+        np.full(n_cables, t_max),
+    )
+    status = solver.solve()
+    tension = np.array(solver.result.x)
+    return AllocationResult(
+        tension=tension,
+        status="ok" if status == piqp.PIQP_SOLVED else "infeasible",
+        objective=float(tension @ tension),
+        method="qp",
+        torque=np.asarray(force, dtype=float),
+    )
+
+
+def allocate_lp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float) -> AllocationResult:
+    """min Σ t s.t. structure·t = force, t_min ≤ t ≤ t_max, with scipy's HiGHS solver.
+    Infeasible: the tensions of the least-squares fit of the force within the bounds."""
+    n_cables = structure.shape[1]
+    force = np.asarray(force, dtype=float)
+    solution = linprog(np.ones(n_cables), A_eq=structure, b_eq=force, bounds=(t_min, t_max), method="highs")
+    if solution.status == 0:
+        tension = np.asarray(solution.x, dtype=float)
+        return AllocationResult(tension, "ok", float(tension.sum()), "lp", torque=force)
+
+    tension = lsq_linear(structure, force, bounds=(t_min, t_max)).x
+    return AllocationResult(tension, "infeasible", float(tension.sum()), "lp", torque=force)
+
+
+#: the shared allocation methods by name
+SHARED_METHODS = {"qp": allocate_qp, "lp": allocate_lp}

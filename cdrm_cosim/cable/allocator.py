@@ -1,0 +1,118 @@
+"""Tension allocator block of any cable robot (``docs/cable_layer.md``): the generalised force
+demand w → desired drum tensions t_d.
+
+Block type ``"tension_allocator"``, feed-through (t_d at t from q, q̇, w at t), stateless
+except for the "hold" policy's last feasible tensions and the running infeasible count.
+
+Ports (n = n_dof, c = n_cables of the robot file ``robot``):
+
+    inputs   q[n], qd[n] (the robot's position and velocity units),
+             tau[n] (the generalised force demand w: N·m for joints, N or N·m for a platform)
+    outputs  tension[c]          desired drum tensions t_d (N), after the infeasible policy
+             infeasible          1 when this step's allocation was infeasible, else 0
+             infeasible_count    running count of infeasible steps since initialize
+             failed_cable        0, or the cable (1-based) whose raw tension violated its
+                                 bound the most in the last infeasible step
+
+Per step: the robot's ``allocation_step(method)`` — min Σt² (``"qp"``) or Σt (``"lp"``) s.t.
+A(q, q̇)·t = w, t_min ≤ t ≤ t_max, or a method of the robot's family (the CDRM's
+``"recursive"``, its paper's Algorithm 1, one compiled call); with ``friction`` the cable
+friction of the motion q̇ is in the structure matrix A.
+
+Infeasible steps (no tensions within [t_min, t_max] produce w) are never silent: ``infeasible``
+is 1, ``infeasible_count`` increments, ``failed_cable`` names the worst cable, and ``policy``
+decides the output:
+
+    "best_effort" (default)  the method's raw tensions (they aim at w but leave [t_min, t_max])
+                             clipped to [t_min, t_max]: the force then differs from w, the
+                             cables stay tensioned and within range;
+    "hold"                   the tensions of the last feasible step (before the first feasible
+                             step: the "best_effort" tensions);
+    "raw"                    the unclipped tensions (may be < t_min, even negative: for
+                             analysis; a real drive cannot push).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.python_block import PythonBlock, register_block
+from cdrm_cosim.cable.protocol import CableRobot
+from cdrm_cosim.family import check_model
+from plant_models.datafiles import ParameterError
+
+_POLICIES = ("best_effort", "hold", "raw")
+
+
+@register_block("tension_allocator")
+class TensionAllocator(PythonBlock):
+    """Generalised force demand → desired cable tensions; see the module docstring."""
+
+    @dataclass(frozen=True)
+    class Parameters:
+        robot: str  #: nominal robot file (shipped name or path)
+        method: Optional[str] = None  #: allocation method (default: the robot's first, e.g. "recursive")
+        friction: bool = True  #: pass q̇ so the cable friction is in the structure matrix
+        policy: str = "best_effort"  #: infeasible steps: "best_effort", "hold" or "raw"
+
+        def __post_init__(self):
+            robot = check_model(self.robot, CableRobot)
+            if self.method is not None and self.method not in robot.allocation_methods:
+                raise ParameterError("method", f"must be one of {', '.join(robot.allocation_methods)} for "
+                                               f"{robot.name!r}, got {self.method!r}")
+            if self.policy not in _POLICIES:
+                raise ParameterError("policy", f"must be one of {', '.join(_POLICIES)}, got {self.policy!r}")
+
+    feedthrough = True
+
+    def declare_ports(self):
+        robot = self.robot = check_model(self.params.robot, CableRobot)
+        self._allocate = robot.allocation_step(self.params.method or robot.allocation_methods[0])
+        n, c = robot.n_dof, robot.n_cables
+        return (
+            Port("q", n, robot.position_unit, "position"),
+            Port("qd", n, robot.velocity_unit, "velocity"),
+            Port("tau", n, robot.force_unit, "generalised force demand"),
+        ), (
+            Port("tension", c, "N", "desired drum tensions t_d"),
+            Port("infeasible", 1, "", "1 when this step's allocation was infeasible"),
+            Port("infeasible_count", 1, "", "infeasible steps so far"),
+            Port("failed_cable", 1, "", "0, or the cable with the largest bound violation"),
+        )
+
+    def initialize(self, t0: float) -> None:
+        self.count = 0
+        self._have_feasible = False
+        self._last_feasible = np.full(self.robot.n_cables, self.robot.t_min)
+        for array in self.outputs.values():
+            array[:] = 0.0
+        self.outputs["tension"][:] = self.robot.t_min
+
+    def step(self, t: float, dt: float) -> None:
+        inputs, outputs = self.inputs, self.outputs
+        tension = outputs["tension"]
+        if self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension) == 0:
+            if self.params.policy == "hold":
+                self._last_feasible[:] = tension
+            self._have_feasible = True
+            outputs["infeasible"][0] = 0.0
+            outputs["failed_cable"][0] = 0.0
+            return
+        self._infeasible(tension)
+
+    def _infeasible(self, tension: np.ndarray) -> None:
+        """``tension`` holds the method's raw result; flag it and apply the policy."""
+        robot, outputs = self.robot, self.outputs
+        self.count += 1
+        outputs["infeasible"][0] = 1.0
+        outputs["infeasible_count"][0] = self.count
+        violation = np.maximum(robot.t_min - tension, tension - robot.t_max)
+        outputs["failed_cable"][0] = int(np.argmax(violation)) + 1
+        if self.params.policy == "hold" and self._have_feasible:
+            tension[:] = self._last_feasible
+        elif self.params.policy != "raw":  # best_effort, or hold before the first feasible step
+            np.clip(tension, robot.t_min, robot.t_max, out=tension)

@@ -1,0 +1,132 @@
+"""The cable-robot model protocol: what the shared blocks (tension allocator, motor loop,
+inverse dynamics) and commands need of a family's controller-side model
+(``docs/cable_layer.md``).
+
+A family's model subclasses :class:`CableRobot` and implements the abstract members; the
+rest has working defaults that a family may override with faster code (the CDRM's compiled
+kernels). Conventions: ``q`` is the robot's generalised position (n_dof values: joint angles
+of a manipulator, the pose of a platform), the structure matrix A(q, q̇) maps cable tensions
+t (N, t ≥ 0 pulls) to the generalised force A·t, and without friction A = −(∂L/∂q)ᵀ.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from cdrm_cosim.cable.allocation import SHARED_METHODS, AllocationResult
+from cdrm_cosim.trajectories import QuinticTrajectory
+from plant_models.cable.parameters import Drive, ElasticCable
+
+#: one allocation step writing its tensions: (q, q̇, w, with_friction, tension_out) → 0 when
+#: feasible, else a nonzero failure code
+AllocationStep = Callable[[np.ndarray, np.ndarray, np.ndarray, bool, np.ndarray], int]
+
+
+class CableRobot(ABC):
+    """A cable robot's controller-side model, built from its robot file's parameters."""
+
+    #: units of q, q̇ and the generalised force (port units of the shared blocks)
+    position_unit = "rad"
+    velocity_unit = "rad/s"
+    acceleration_unit = "rad/s2"
+    force_unit = "N.m"
+
+    #: number of generalised coordinates and of cables, and their names (CSV columns), set by
+    #: the family's ``__init__``
+    n_dof: int
+    n_cables: int
+    dof_names: list[str]
+    cable_names: list[str]
+
+    def __init__(self, params: Any, source: Path | None = None):
+        self.params = params
+        self.source = source
+        #: tension bounds (N) of the robot file's ``[tension]``: t_min keeps every cable taut
+        self.t_min = params.tension.t_min
+        self.t_max = params.tension.t_max
+
+    @property
+    def name(self) -> str:
+        return self.params.robot.name
+
+    @property
+    def drive(self) -> Drive:
+        """Drum, gear and motor parameters (the robot file's ``[drive]``)."""
+        return self.params.drive
+
+    @property
+    def cable(self) -> ElasticCable:
+        """Elastic cable parameters (the robot file's ``[cable]``)."""
+        return self.params.cable
+
+    # --- kinematics -----------------------------------------------------------------------
+    @abstractmethod
+    def cable_lengths(self, q: np.ndarray) -> np.ndarray:
+        """L(q): drum-to-anchor length of every cable (m)."""
+
+    @abstractmethod
+    def cable_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """∂L/∂q (n_cables × n_dof)."""
+
+    def cable_velocities(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """dL/dt = (∂L/∂q) q̇ (m/s)."""
+        return self.cable_jacobian(q) @ np.asarray(qd, dtype=float)
+
+    def cable_state_into(self, q: np.ndarray, qd: np.ndarray, length: np.ndarray, rate: np.ndarray) -> None:
+        """L(q) into ``length`` and (∂L/∂q) q̇ into ``rate`` (the motor loop's per-step call)."""
+        length[:] = self.cable_lengths(q)
+        rate[:] = self.cable_velocities(q, qd)
+
+    # --- statics and dynamics --------------------------------------------------------------
+    @abstractmethod
+    def structure_matrix(self, q: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:
+        """A(q, q̇): generalised force per unit drum tension (n_dof × n_cables); with ``qd``
+        the cable friction of that motion is included (where the robot has any)."""
+
+    @abstractmethod
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0) -> np.ndarray:
+        """The generalised force the motion needs (friction included), with a payload (kg)."""
+
+    # --- tension allocation ----------------------------------------------------------------
+    @property
+    def allocation_methods(self) -> tuple[str, ...]:
+        """The allocation methods this robot supports; the first is the default."""
+        return tuple(SHARED_METHODS)
+
+    def allocate(self, q: np.ndarray, force: np.ndarray, qd: np.ndarray | None = None,
+                 method: str | None = None) -> AllocationResult:
+        """Tensions (N) producing ``force`` within [t_min, t_max]; with ``qd`` the friction
+        of the motion is in the map. ``method`` defaults to the robot's first."""
+        method = method or self.allocation_methods[0]
+        if method not in SHARED_METHODS:
+            raise ValueError(f"unknown allocation method {method!r} (use {', '.join(self.allocation_methods)})")
+        return SHARED_METHODS[method](self.structure_matrix(q, qd), np.asarray(force, dtype=float),
+                                      self.t_min, self.t_max)
+
+    def allocation_step(self, method: str) -> AllocationStep:
+        """One allocation writing into a preallocated tension array (the allocator block's
+        per-tick call); by default :meth:`allocate` and a copy."""
+
+        def step(q, qd, force, with_friction, tension) -> int:
+            result = self.allocate(q, force, qd if with_friction else None, method)
+            tension[:] = result.tension
+            return 0 if result.ok else 1
+
+        return step
+
+    def required_tensions(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0,
+                          method: str | None = None) -> AllocationResult:
+        """Inverse dynamics and allocation with friction: the tensions a motion needs."""
+        return self.allocate(q, self.inverse_dynamics(q, qd, qdd, payload), qd, method)
+
+    # --- the robot file's test motion -------------------------------------------------------
+    def reference_trajectory(self, duration: float | None = None) -> QuinticTrajectory:
+        """The rest-to-rest test motion of the robot file (``[reference_motion]``)."""
+        motion = getattr(self.params, "reference_motion", None)
+        if motion is None:
+            raise ValueError(f"robot {self.name!r} has no [reference_motion] table")
+        return QuinticTrajectory(np.array(motion.q_start), np.array(motion.q_end), duration or motion.duration)

@@ -1,0 +1,1 @@
+"""One package per robot family's controller side (see :mod:`cdrm_cosim.family`)."""

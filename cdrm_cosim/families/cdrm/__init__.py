@@ -1,0 +1,19 @@
+"""The CDRM family's controller side (seed 000, ``docs/families/cdrm.md``): the model
+(:mod:`~cdrm_cosim.families.cdrm.model`, a cable robot), its regressor and the adaptive
+joint-space controller block ``cdrm_adaptive``, the sketch, and its benchmarks (the paper's
+Table 2 and the plant FMUs' speed). The plant side is :mod:`plant_models.families.cdrm`."""
+
+from cdrm_cosim.families.cdrm import bench_fmus, bench_inverse_dynamics
+from cdrm_cosim.families.cdrm.adaptive import AdaptiveController
+from cdrm_cosim.families.cdrm.draw import draw
+from cdrm_cosim.families.cdrm.model import CdrmRobot
+from cdrm_cosim.family import Family
+from plant_models.families.cdrm import FAMILY as PLANT
+
+FAMILY = Family(
+    plant=PLANT,
+    model=CdrmRobot,
+    draw=draw,
+    blocks=(AdaptiveController,),
+    benchmarks={"inverse-dynamics": bench_inverse_dynamics, "fmus": bench_fmus},
+)

@@ -1,1 +1,0 @@
-"""Controller-side robot models (screw-theory kinematics, Newton-Euler, tension allocation)."""

@@ -1,0 +1,1 @@
+"""One package per robot family's plant side (see :mod:`plant_models.family`)."""

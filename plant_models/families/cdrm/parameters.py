@@ -1,0 +1,118 @@
+"""CDRM robot files: the typed, validated parameter set (SI units, ``docs/families/cdrm.md``).
+
+A robot file is TOML with the tables below; ``[tension]``, ``[drive]`` and ``[cable]`` are the
+tables every cable robot shares (:mod:`plant_models.cable.parameters`). ``extends = "cdrm8"``
+at the top level takes every value from that robot file and overrides what this one sets (used
+for the 12..24 DOF variants); see :mod:`plant_models.robot_files`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from plant_models.cable.parameters import Drive, ElasticCable, Tension
+from plant_models.datafiles import ConfigError, checked, from_table, length, non_negative, positive
+
+
+@dataclass(frozen=True)
+class RobotSection:
+    """Identity and size: ``n_joints`` universal joints give 2·n_joints DOF, 3·n_joints cables."""
+
+    name: str
+    model: str  #: the family, "cdrm" (the robot-file registry dispatches on it)
+    n_joints: int = checked(positive)
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link pitch ℓ, disc offset a, disc-hole radius r (m); gravity (m/s²) in the base frame."""
+
+    link_pitch: float = checked(positive)
+    disc_offset: float = checked(positive)
+    disc_radius: float = checked(positive)
+    gravity: tuple[float, ...] = checked(length(3))
+    drum_to_base_length: float = checked(non_negative)
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """Link i: mass (kg), CoM offset c along the link axis from joint centre i (m), principal
+    inertia about the CoM (kg·m², link axes x, y, z); the universal-joint cross: mass and
+    principal inertia about joint centre i."""
+
+    link_mass: float = checked(positive)
+    link_com_offset: float = checked(non_negative)
+    link_inertia: tuple[float, ...] = checked(lambda v: length(3)(v) or non_negative(v))
+    cross_mass: float = checked(non_negative)
+    cross_inertia: tuple[float, ...] = checked(lambda v: length(3)(v) or non_negative(v))
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Viscous joint friction F_v (N·m·s/rad); hole friction μ (-) and its slip speed v_s (m/s),
+    paper Eq. 17-20."""
+
+    joint_viscous: float = checked(non_negative)
+    hole_coefficient: float = checked(non_negative)
+    hole_slip_speed: float = checked(positive)
+
+
+@dataclass(frozen=True)
+class ReferenceMotion:
+    """The paper's quintic rest-to-rest test motion (rad, s) for this robot (Eq. 62)."""
+
+    q_start: tuple[float, ...]
+    q_end: tuple[float, ...]
+    duration: float = checked(positive)
+
+
+@dataclass(frozen=True)
+class CdrmParameters:
+    """Every parameter of a CDRM robot file."""
+
+    robot: RobotSection
+    geometry: Geometry
+    inertia: Inertia
+    friction: Friction
+    tension: Tension
+    drive: Drive
+    cable: ElasticCable
+    reference_motion: ReferenceMotion
+
+    @property
+    def n_dof(self) -> int:
+        return 2 * self.robot.n_joints
+
+    @property
+    def n_cables(self) -> int:
+        return 3 * self.robot.n_joints
+
+
+def parameters_from_table(table: dict, path: Path) -> CdrmParameters:
+    """Validate a CDRM robot file's table (``extends`` already merged); any problem raises a
+    one-line ConfigError naming the file and key."""
+    params: CdrmParameters = from_table(CdrmParameters, table, path)
+    _check_consistency(params, path)
+    return params
+
+
+def _check_consistency(p: CdrmParameters, path: Path) -> None:
+    """Cross-field checks that a single field's check cannot see."""
+    if p.tension.t_min > p.tension.t_max:
+        raise ConfigError(
+            path, "tension.t_min", f"t_min = {p.tension.t_min} N exceeds t_max = {p.tension.t_max} N"
+        )
+    if 2 * p.geometry.disc_offset >= p.geometry.link_pitch:
+        raise ConfigError(
+            path, "geometry.disc_offset", "two disc offsets must be shorter than the link pitch"
+        )
+    for key in ("q_start", "q_end"):
+        values = getattr(p.reference_motion, key)
+        if len(values) != p.n_dof:
+            raise ConfigError(
+                path,
+                f"reference_motion.{key}",
+                f"must have n_dof = {p.n_dof} entries, got {len(values)}",
+            )

@@ -1,0 +1,75 @@
+"""Robot files: find one by name or path, read it (``extends`` merged), and hand its table to
+the family its ``[robot] model`` names.
+
+A name (``cdrm8``) is a shipped robot file of some family (``plant_models/families/*/robots``);
+anything with a ``/`` or a ``.toml`` suffix is a path. ``extends = "NAME"`` at the top of a
+robot file takes every value from that robot (a shipped name, or a path relative to the
+extending file) and overrides what this one sets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from plant_models.datafiles import ConfigError, read_toml_extending
+from plant_models.family import PlantFamily, plant_families
+
+
+@dataclass(frozen=True)
+class RobotFile:
+    """A loaded robot file: its path, its family and its typed parameters."""
+
+    path: Path
+    family: PlantFamily
+    params: Any
+
+    @property
+    def name(self) -> str:
+        return self.params.robot.name
+
+
+def shipped_robots() -> dict[str, Path]:
+    """Every shipped robot file by name, over all families."""
+    robots: dict[str, Path] = {}
+    for family in plant_families().values():
+        for name in family.robot_names():
+            robots.setdefault(name, family.robots_dir / f"{name}.toml")
+    return dict(sorted(robots.items()))
+
+
+def robot_path(name_or_path: str | Path) -> Path:
+    """The path of a shipped robot name or of a robot-file path (not checked for existence)."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists() or "/" in str(name_or_path):
+        return candidate
+    return shipped_robots().get(str(name_or_path), candidate)
+
+
+def _resolve_base(name: str, directory: Path) -> Path:
+    """``extends`` names a shipped robot or a file (relative to the extending file)."""
+    candidate = robot_path(name)
+    if not candidate.is_absolute() and not candidate.exists():
+        candidate = directory / candidate
+    return candidate
+
+
+def load_robot_file(name_or_path: str | Path) -> RobotFile:
+    """Read, dispatch and validate a robot file; any problem is a one-line ConfigError."""
+    path = robot_path(name_or_path)
+    if not path.exists():
+        if path.suffix != ".toml" and "/" not in str(name_or_path):
+            shipped = ", ".join(shipped_robots())
+            raise ConfigError(name_or_path, "", f"no such robot file or shipped robot (shipped: {shipped})")
+        raise ConfigError(path, "", "file not found")
+    table = read_toml_extending(path, _resolve_base)
+    robot = table.get("robot")
+    if not isinstance(robot, dict):
+        raise ConfigError(path, "robot", "missing required table [robot] (with name and model)")
+    model = robot.get("model")
+    families = plant_families()
+    if model not in families:
+        raise ConfigError(path, "robot.model", f"unknown robot family {model!r} (known: {', '.join(families)})")
+    family = families[model]
+    return RobotFile(path, family, family.parameters_from_table(table, path))
