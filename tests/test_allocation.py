@@ -46,7 +46,7 @@ def test_recursive_equals_monolithic_at_home(robot, payload):
     q = np.zeros(robot.n_dof)
     tau = _gravity_torque(robot, q, payload)
     recursive = robot.allocate(q, tau, method="recursive")
-    monolithic = robot.allocate(q, tau, method="monolithic")
+    monolithic = robot.allocate(q, tau, method="qp")
     assert recursive.status == monolithic.status == "ok"
     assert recursive.objective == pytest.approx(monolithic.objective, rel=1e-9)
     np.testing.assert_allclose(recursive.tension, monolithic.tension, atol=1e-6)
@@ -57,7 +57,7 @@ def test_recursive_is_feasible_never_better_in_bent_poses(robot, rng):
         q = rng.uniform(-0.5, 0.5, robot.n_dof)
         tau = _gravity_torque(robot, q) + rng.normal(0.0, 0.05, robot.n_dof)
         recursive = robot.allocate(q, tau, method="recursive")
-        monolithic = robot.allocate(q, tau, method="monolithic")
+        monolithic = robot.allocate(q, tau, method="qp")
         assert recursive.status == monolithic.status == "ok"
         _check_allocation(robot, q, tau, monolithic)
         assert recursive.objective >= monolithic.objective * (1 - 1e-9)
@@ -97,7 +97,7 @@ def test_infeasible_torque_names_the_joint_and_the_range(cdrm8):
     # the policy keeps the torque equality and minimises the worst bound violation
     produced = cdrm8.cable_torques(q, result.tension)
     assert np.linalg.norm(produced - tau) <= 1e-9 * np.linalg.norm(tau)
-    monolithic = cdrm8.allocate(q, tau, method="monolithic")
+    monolithic = cdrm8.allocate(q, tau, method="qp")
     assert monolithic.status == "infeasible"
 
 

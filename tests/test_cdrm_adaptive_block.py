@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from cdrm_cosim.blocks import registered_block_types
-from cdrm_cosim.blocks.cdrm.adaptive import AdaptiveController
+from cdrm_cosim.families.cdrm.adaptive import AdaptiveController
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.blocks.generic.sources import QuinticSource
 from plant_models.datafiles import ConfigError, from_table
@@ -20,7 +20,7 @@ from cdrm_cosim.families.cdrm import regressor as reg
 from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 from cdrm_cosim.orchestrator.schedule import Connection
 from cdrm_cosim.orchestrator.simulation import Simulation
-from plant_models.cdrm_plant.export import ensure_fmu
+from plant_models.export import ensure_fmu
 
 #: gains that work for cdrm8 on the joint-torque plant at 1 kHz (see the closed-loop tests)
 LAMBDA = (10.0,)
@@ -145,7 +145,7 @@ def test_parameter_errors(table, message):
 
 @pytest.fixture(scope="module")
 def joint_torque_fmu(tmp_path_factory) -> Path:
-    return ensure_fmu("cdrm8", "joint-torque", tmp_path_factory.mktemp("adaptive_fmu"))[0]
+    return ensure_fmu("cdrm8", "joint-torque", tmp_path_factory.mktemp("adaptive_fmu"))["plant"]
 
 
 def _closed_loop(fmu, robot, gamma, payload=0.0, end=3.0, period_ns=1_000_000, duration=2.0):

@@ -1,25 +1,26 @@
-"""CDRM control blocks: the tension allocator ("cdrm_allocator") and the driving-space motor
-loop ("cdrm_motor_loop", paper Eq. 46-52), alone and closed around the motor-cable plant FMU."""
+"""The shared cable-robot blocks on the CDRM: the tension allocator ("tension_allocator") and
+the driving-space motor loop ("motor_loop", paper Eq. 46-52), alone and closed around the
+motor-cable plant FMU."""
 
 import numpy as np
 import pytest
 
-import cdrm_cosim.blocks.cdrm  # noqa: F401  (registers the block types)
+import cdrm_cosim.cable  # noqa: F401  (registers the block types)
 from cdrm_cosim.blocks.base import Block, Port
-from cdrm_cosim.blocks.cdrm.allocator import TensionAllocator
-from cdrm_cosim.blocks.cdrm.motor_loop import MotorLoop
+from cdrm_cosim.cable.allocator import TensionAllocator
+from cdrm_cosim.cable.motor_loop import MotorLoop
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES
 from plant_models.datafiles import ConfigError, from_table
 from cdrm_cosim.orchestrator.schedule import Connection
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
-from plant_models.cdrm_plant.export import ensure_fmu
+from plant_models.export import ensure_fmu
 
 MOTOR_PERIOD_NS = 250_000  # 4 kHz motor loop; the FMU steps at the same period (see _closed_loop)
 
 
 def _allocator(**params) -> TensionAllocator:
-    block = TensionAllocator("alloc", 1_000_000, TensionAllocator.Parameters(**params))
+    block = TensionAllocator("alloc", 1_000_000, TensionAllocator.Parameters(robot="cdrm8", **params))
     block.initialize(0.0)
     return block
 
@@ -31,7 +32,7 @@ def _allocate(block, q, qd, tau):
 
 
 # --- allocator ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("method", ["recursive", "monolithic"])
+@pytest.mark.parametrize("method", ["recursive", "qp", "lp"])
 def test_allocator_tensions_reproduce_torque_by_wrench_route(cdrm8, rng, method):
     """The block's tensions, mapped back by the paper's wrench route with the same cable motion
     (hole friction included), give the demanded τ; they stay within [t_min, t_max]."""
@@ -41,7 +42,7 @@ def test_allocator_tensions_reproduce_torque_by_wrench_route(cdrm8, rng, method)
         qd = rng.uniform(-0.5, 0.5, 8)
         tau = cdrm8.inverse_dynamics(q, qd, rng.uniform(-1.0, 1.0, 8))
         out = _allocate(block, q, qd, tau)
-        assert out["infeasible"][0] == 0 and out["failed_joint"][0] == 0
+        assert out["infeasible"][0] == 0 and out["failed_cable"][0] == 0
         tension = out["tension"]
         torque = cdrm8.cable_torques(q, tension, cdrm8.cable_velocities(q, qd))
         np.testing.assert_allclose(torque, tau, rtol=0, atol=1e-9)
@@ -58,7 +59,7 @@ def test_allocator_without_friction_uses_the_frictionless_map(cdrm8, rng):
     np.testing.assert_allclose(cdrm8.cable_torques(q, tension), tau, rtol=0, atol=1e-9)
 
 
-@pytest.mark.parametrize("method", ["recursive", "monolithic"])
+@pytest.mark.parametrize("method", ["recursive", "qp", "lp"])
 def test_allocator_infeasible_steps_are_flagged_counted_and_handled(cdrm8, method):
     q0 = np.zeros(8)
     gravity = cdrm8.inverse_dynamics(q0, q0, q0)
@@ -66,8 +67,7 @@ def test_allocator_infeasible_steps_are_flagged_counted_and_handled(cdrm8, metho
     huge = 100 * gravity  # far beyond what t_max = 400 N can hold
     raw = cdrm8.allocate(q0, huge, q0, method)
     assert raw.status == "infeasible"
-    expected_joint = raw.failed_joint if raw.failed_joint is not None else (
-        int(np.argmax(np.maximum(cdrm8.t_min - raw.tension, raw.tension - cdrm8.t_max))) // 3 + 1)
+    expected_cable = int(np.argmax(np.maximum(cdrm8.t_min - raw.tension, raw.tension - cdrm8.t_max))) + 1
     policies = {
         "best_effort": np.clip(raw.tension, cdrm8.t_min, cdrm8.t_max),
         "hold": feasible,
@@ -81,12 +81,12 @@ def test_allocator_infeasible_steps_are_flagged_counted_and_handled(cdrm8, metho
         for _ in range(3):
             out = _allocate(block, q0, q0, huge)
             assert out["infeasible"][0] == 1, policy
-            assert out["failed_joint"][0] == expected_joint >= 1, policy
+            assert out["failed_cable"][0] == expected_cable >= 1, policy
             np.testing.assert_allclose(out["tension"], expected, rtol=0, atol=1e-9, err_msg=policy)
             counts.append(out["infeasible_count"][0])
         assert counts == [1, 2, 3], policy
         out = _allocate(block, q0, q0, gravity)  # feasible again: flag cleared, count kept
-        assert out["infeasible"][0] == 0 and out["failed_joint"][0] == 0 and out["infeasible_count"][0] == 3
+        assert out["infeasible"][0] == 0 and out["failed_cable"][0] == 0 and out["infeasible_count"][0] == 3
         np.testing.assert_allclose(out["tension"], feasible, rtol=0, atol=1e-9)
     # "hold" before any feasible step falls back to best effort (never leaves [t_min, t_max])
     block = _allocator(method=method, policy="hold")
@@ -95,22 +95,26 @@ def test_allocator_infeasible_steps_are_flagged_counted_and_handled(cdrm8, metho
 
 
 def test_control_blocks_registered_and_parameters_checked(tmp_path):
-    assert BLOCK_TYPES["cdrm_allocator"] is TensionAllocator
-    assert BLOCK_TYPES["cdrm_motor_loop"] is MotorLoop
+    assert BLOCK_TYPES["tension_allocator"] is TensionAllocator
+    assert BLOCK_TYPES["motor_loop"] is MotorLoop
     file = tmp_path / "x.toml"
     for cls, table, key in [
         (TensionAllocator, {"policy": "zero"}, "policy"),
         (TensionAllocator, {"method": "greedy"}, "method"),
         (TensionAllocator, {"robot": "no_such_robot"}, "robot"),
+        (TensionAllocator, {"robot": None}, "robot"),
         (MotorLoop, {"q0": [0.0, 0.1]}, "q0"),
         (MotorLoop, {"K_m": [0.01, 0.02]}, "K_m"),
         (MotorLoop, {"Lambda_m": [0.0]}, "Lambda_m"),
         (MotorLoop, {"tension_rate": "exact"}, "tension_rate"),
     ]:
+        table = {"robot": "cdrm8", **table}
+        if table["robot"] is None:
+            del table["robot"]
         with pytest.raises(ConfigError) as err:
             from_table(cls.Parameters, table, file, "blocks.b.params")
         assert f"blocks.b.params.{key}:" in str(err.value)
-    params = from_table(MotorLoop.Parameters, {"K_m": [0.01] * 12, "q0": [0.1] * 8}, file)
+    params = from_table(MotorLoop.Parameters, {"robot": "cdrm8", "K_m": [0.01] * 12, "q0": [0.1] * 8}, file)
     assert params.K_m == (0.01,) * 12
 
 
@@ -119,7 +123,7 @@ def test_motor_loop_steady_state_outputs_tension_feedforward(cdrm8, rng):
     """Motors exactly at θ_m,d, all velocities zero: τ_m = k_t t_d, bit for bit the feed-forward
     (for several steps, so the finite-difference θ̈_m,r is exercised too)."""
     q0 = rng.uniform(-0.1, 0.1, 8)
-    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(q0=tuple(q0), Lambda_m=(150.0,), K_m=(0.02,)))
+    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(robot="cdrm8", q0=tuple(q0), Lambda_m=(150.0,), K_m=(0.02,)))
     block.initialize(0.0)
     k_t = cdrm8.params.drive.drum_radius / cdrm8.params.drive.gear_ratio
     q_d = q0 + rng.uniform(-0.2, 0.2, 8)
@@ -150,7 +154,7 @@ def test_motor_loop_desired_motor_rate_matches_numerical_derivative(cdrm8, rng, 
     t_d-ramp term when tension_rate = "difference") gives s_m ≈ 0, so τ_m is the feed-forward
     k_t t_d + Ĵ_m θ̈_m,r + B̂_m θ̇_m; a stiff K_m = 0.03 makes any rate error visible."""
     dt = 2.5e-4
-    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(K_m=(0.03,), tension_rate=tension_rate))
+    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(robot="cdrm8", K_m=(0.03,), tension_rate=tension_rate))
     block.initialize(0.0)
     drive = cdrm8.params.drive
     k_t = drive.drum_radius / drive.gear_ratio
@@ -185,7 +189,7 @@ def test_motor_loop_desired_motor_rate_matches_numerical_derivative(cdrm8, rng, 
 
 
 def test_motor_loop_saturates_at_motor_torque_max(cdrm8):
-    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters())
+    block = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(robot="cdrm8"))
     block.initialize(0.0)
     block.inputs["tension_desired"][:] = 30.0
     block.inputs["motor_angle"][:6] = 50.0  # far wound in → full unwinding torque
@@ -214,7 +218,7 @@ class _Hold(Block):
 
 @pytest.fixture(scope="module")
 def motor_cable_fmu(tmp_path_factory):
-    return ensure_fmu("cdrm8", "motor-cable", tmp_path_factory.mktemp("fmus"))[0]
+    return ensure_fmu("cdrm8", "motor-cable", tmp_path_factory.mktemp("fmus"))["plant"]
 
 
 def _closed_loop(fmu, t_d, end_s, events=(), **params):
@@ -222,7 +226,7 @@ def _closed_loop(fmu, t_d, end_s, events=(), **params):
     torque changes every motor-loop step, and 0.25 ms < the FMU's 0.5 ms internal step, so one
     RK4 substep per doStep). Returns time, q, cable tension, motor torque."""
     source = _Hold("ref", MOTOR_PERIOD_NS, {"tension": t_d, "q": np.zeros(8), "qd": np.zeros(8)})
-    loop = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(**params))
+    loop = MotorLoop("ml", MOTOR_PERIOD_NS, MotorLoop.Parameters(robot="cdrm8", **params))
     plant = FmuBlock("plant", MOTOR_PERIOD_NS, fmu)
     wires = [("ref", "tension", "ml", "tension_desired"), ("ref", "q", "ml", "q_desired"),
              ("ref", "qd", "ml", "qd_desired"), ("plant", "motor_angle", "ml", "motor_angle"),

@@ -19,7 +19,7 @@ from fmpy.validation import validate_fmu
 
 from cdrm_cosim.families.cdrm import model as cdrm
 from cdrm_cosim.families.cdrm.pinocchio_model import build_model
-from plant_models.cdrm_plant import ensure_fmu, export_fmus
+from plant_models.export import ensure_fmu, export_fmus
 
 KINDS = ["joint_torque", "ideal_cable", "motor_cable", "split_drive", "split_arm"]
 
@@ -32,7 +32,7 @@ def robot8():
 @pytest.fixture(scope="session")
 def plant_fmus(tmp_path_factory, robot8) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("cdrm_fmus")
-    paths = export_fmus(robot8, "all", out)
+    paths = [path for roles in export_fmus("cdrm8", "all", out).values() for path in roles.values()]
     return {p.stem.removeprefix("cdrm8_"): p for p in paths}
 
 
@@ -398,7 +398,7 @@ def test_hold_pose_needs_the_stiff_integrator(robot8, tmp_path):
     ROS34PW2 with the analytic friction Jacobian holds (see test_ideal_cable_holds_bent_pose)."""
     from dataclasses import replace
 
-    from plant_models.cdrm_plant.definitions import ideal_cable
+    from plant_models.families.cdrm.definitions import ideal_cable
     from plant_models.fmugen import build_fmu
 
     defn = ideal_cable(robot8.params)
@@ -476,13 +476,13 @@ def test_non_positive_definite_mass_matrix_is_an_error(plant_fmus, capfd):
 def test_export_reuses_and_ensure_fmu(plant_fmus, robot8):
     out = plant_fmus["joint_torque"].parent
     before = {p: p.stat().st_mtime_ns for p in plant_fmus.values()}
-    again = export_fmus(robot8, "all", out)
+    again = [path for roles in export_fmus("cdrm8", "all", out).values() for path in roles.values()]
     assert {p: p.stat().st_mtime_ns for p in again} == before
-    assert ensure_fmu(robot8, "split", out) == [plant_fmus["split_drive"], plant_fmus["split_arm"]]
+    assert ensure_fmu("cdrm8", "split", out) == {"drive": plant_fmus["split_drive"], "arm": plant_fmus["split_arm"]}
 
 
 def test_cli_bad_fidelity_is_one_line_exit_2(tmp_path):
-    proc = subprocess.run(["cdrm-cosim", "export-fmus", "--fidelity", "rigid", "--out", str(tmp_path)],
+    proc = subprocess.run(["cdrm-cosim", "export-fmus", "--robot", "cdrm8", "--fidelity", "rigid", "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1

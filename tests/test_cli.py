@@ -40,24 +40,26 @@ def test_inverse_dynamics_writes_tensions_csv(tmp_path):
         np.testing.assert_allclose(torque, table[robot.dof_names].to_numpy()[i], rtol=1e-9, atol=1e-12)
     assert table[robot.cable_names].to_numpy().min() >= robot.t_min - 1e-9
     metadata = json.loads((tmp_path / "tensions.json").read_text())
-    assert metadata["units"]["cable1_1"] == "N" and metadata["units"]["u1_pitch"] == "N*m"
+    assert metadata["units"]["cable1_1"] == "N" and metadata["units"]["u1_pitch"] == "N.m"
     assert metadata["infeasible_samples"] == 0 and metadata["status"] == "complete"
 
 
 def test_inverse_dynamics_is_reproducible(tmp_path):
     for name in ("a", "b"):
-        assert _cli("inverse-dynamics", "--duration", "1", "--rate", "50", "--out", str(tmp_path / name)).returncode == 0
+        assert _cli("inverse-dynamics", "--robot", "cdrm8", "--duration", "1", "--rate", "50", "--out", str(tmp_path / name)).returncode == 0
     assert (tmp_path / "a" / "tensions.csv").read_bytes() == (tmp_path / "b" / "tensions.csv").read_bytes()
 
 
 @pytest.mark.parametrize(
     "args, fragment",
     [
-        (["inverse-dynamics", "--rate", "0"], "--rate: must be > 0"),
-        (["inverse-dynamics", "--duration", "abc"], "not a number"),
+        (["inverse-dynamics", "--robot", "cdrm8", "--rate", "0"], "--rate: must be > 0"),
+        (["inverse-dynamics", "--robot", "cdrm8", "--duration", "abc"], "not a number"),
         (["inverse-dynamics", "--robot", "cdrm9"], "no such robot file or shipped robot"),
-        (["inverse-dynamics", "--payload", "-1"], "--payload: must be >= 0 kg"),
-        (["inverse-dynamics", "--method", "greedy"], "invalid choice: 'greedy'"),
+        (["inverse-dynamics", "--robot", "cdrm8", "--payload", "-1"], "--payload: must be >= 0 kg"),
+        (["inverse-dynamics", "--robot", "cdrm8", "--method", "greedy"],
+         "--method: 'greedy' is not a method of cdrm8 (choose from recursive, qp, lp)"),
+        (["inverse-dynamics"], "the following arguments are required: --robot"),
         (["bench", "nothing"], "invalid choice: 'nothing'"),
         (["no-such-command"], "invalid choice"),
     ],

@@ -136,16 +136,68 @@ params = { kp = [1.0], size = 8 }
 """
 
 
-def test_fidelity_flag_swaps_the_plant_and_names_what_it_cannot_drive(tmp_path, capsys):
+@pytest.mark.parametrize("variants, level, fragment", [
+    ("", "ideal-cable", "--fidelity: level 'ideal-cable' is not declared by this experiment (declared: joint-torque)"),
+    ("[variants.joint-torque]\n[variants.ideal-cable]\n", "ideal-cable",
+     "connections[0]: block 'plant' has no input 'tau' (inputs: tension)"),
+    ("[variants.joint-torque]\n[variants.split]\n", "split", "plant 'plant' at this fidelity has no input 'tau'"),
+    ("[variants.joint-torque]\n[variants.rigid]\n", "rigid", "plant.fidelity: unknown fidelity 'rigid' for a cdrm robot"),
+    ("[variants.ideal-cable]\n", None, "plant.fidelity: level 'joint-torque' has no [variants] table"),
+    ("[variants.joint-torque]\ndrop = ['nothing']\n", None, "variants.joint-torque.drop[0]: no block named 'nothing'"),
+    ("[variants.joint-torque]\nlike = 'split'\n", None, "variants.joint-torque.like: no variant 'split'"),
+    ("[variants.joint-torque]\nlike = 'x'\n[variants.x]\nlike = 'joint-torque'\n", None,
+     "variants.joint-torque.like: a cycle"),
+])
+def test_fidelity_levels_are_declared_and_each_is_checked(tmp_path, capsys, variants, level, fragment):
     path = tmp_path / "cdrm.toml"
-    path.write_text(CDRM)
-    assert cli.main(["validate", str(path)]) == 0
-    assert cli.main(["validate", str(path), "--fidelity", "ideal-cable"]) == 2
-    assert "connections[0]: block 'plant' has no input 'tau' (inputs: tension)" in capsys.readouterr().err
+    path.write_text(CDRM + variants)
+    args = ["validate", str(path)] + (["--fidelity", level] if level else [])
+    assert cli.main(args) == 2
+    error = capsys.readouterr().err
+    assert fragment in error and error.count("\n") == 1
+
+
+def test_fidelity_flag_on_an_experiment_without_robot_plant(tmp_path, capsys):
+    path = tmp_path / "no_plant.toml"
+    path.write_text(CDRM.replace('[plant]\nrobot = "cdrm8"\nfidelity = "joint-torque"\nperiod = 0.001\n', "")
+                    .replace('connections = ["controller.command -> plant.tau", "plant.q -> controller.measurement"]', ""))
     assert cli.main(["validate", str(path), "--fidelity", "split"]) == 2
-    assert "plant 'plant' at this fidelity has no input 'tau'" in capsys.readouterr().err
-    assert cli.main(["validate", str(path), "--fidelity", "rigid"]) == 2
-    assert "--fidelity: unknown fidelity 'rigid'" in capsys.readouterr().err
+    assert "--fidelity: the experiment has no robot plant" in capsys.readouterr().err
+
+
+def test_variant_drops_blocks_with_their_connections_signals_and_report(tmp_path):
+    """A variant's ``drop`` removes the block and everything naming it; ``blocks`` and
+    ``connections`` add to the file; the file's plants run at the chosen level."""
+    from cdrm_cosim.experiment import load_experiment
+
+    path = tmp_path / "v.toml"
+    path.write_text(CDRM + """
+[blocks.extra]
+type = "saturation"
+period = 0.001
+params = { lower = [-1.0], upper = [1.0], size = 8 }
+[outputs]
+signals = ["plant.q", "extra.y"]
+[[events]]
+time = 0.005
+target = "extra.lower"
+value = -0.5
+[variants.joint-torque]
+[variants.ideal-cable]
+drop = ["extra"]
+connections = ["allocator.tension -> plant.tension", "controller.command -> allocator.tau",
+               "plant.q -> allocator.q", "plant.qd -> allocator.qd"]
+blocks.allocator = { type = "tension_allocator", period = 0.001, params = { robot = "cdrm8" } }
+""".replace('connections = ["controller.command -> plant.tau", ', 'connections = ["plant.q -> extra.u", ')
+        .replace('[experiment]', '[experiment]', 1))
+    base = load_experiment(path)
+    assert base.fidelity == "joint-torque" and base.levels == ("joint-torque", "ideal-cable")
+    wired = load_experiment(path, fidelity="ideal-cable")
+    blocks = {name for part in wired.parts for name in part.simulation.blocks}
+    assert blocks == {"plant", "controller", "allocator"}
+    assert [label for _b, _p, label in wired.signals] == ["plant"]
+    assert wired.table["plant"]["fidelity"] == "ideal-cable" and "variants" not in wired.table
+    assert not wired.table["events"]
 
 
 def test_two_named_plants_in_one_experiment(tmp_path):

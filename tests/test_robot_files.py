@@ -9,9 +9,9 @@ import pytest
 
 from plant_models.datafiles import ConfigError
 from cdrm_cosim.families.cdrm import model as cdrm
-from plant_models.families.cdrm.parameters import ROBOTS_DIR, shipped_robot_names
+from plant_models.families.cdrm import FAMILY
 
-CDRM8 = Path(str(ROBOTS_DIR / "cdrm8.toml")).read_text()
+CDRM8 = (FAMILY.robots_dir / "cdrm8.toml").read_text()
 
 
 def _edited(tmp_path: Path, old: str, new: str) -> Path:
@@ -35,7 +35,8 @@ CASES = {
     "motion for another robot": ("q_end = [0.3, 0.2, -0.25, 0.3, 0.2, -0.3, -0.2, 0.25]", "q_end = [0.3, 0.2]",
                                  "reference_motion.q_end", "must have n_dof = 8 entries"),
     "discs overlap": ("disc_offset = 0.01 ", "disc_offset = 0.07 ", "geometry.disc_offset", "shorter than the link pitch"),
-    "wrong model": ('model = "cdrm"', 'model = "kntu"', "robot.model", "must be 'cdrm'"),
+    "unknown family": ('model = "cdrm"', 'model = "kntu"', "robot.model", "unknown robot family 'kntu'"),
+    "no robot table": ("[robot]\n", "[robots]\n", "robot", "missing required table [robot]"),
     "bad TOML": ("[drive]", "[drive", "", "invalid TOML"),
 }
 
@@ -65,7 +66,7 @@ def test_unknown_robot_name_lists_shipped_robots():
         cdrm.load_robot("cdrm9")
 
 
-@pytest.mark.parametrize("name", shipped_robot_names())
+@pytest.mark.parametrize("name", FAMILY.robot_names())
 def test_shipped_robots_load_with_consistent_sizes(name):
     robot = cdrm.load_robot(name)
     assert robot.name == name

@@ -114,7 +114,7 @@ def _motor_law(
 @njit(cache=True, fastmath=False, error_model="numpy")
 def _motor_step(t_d, theta, theta_dot, per_cable, state, scalars, dt, first, difference, out):
     """One step of the law in one compiled call (the block's per-tick path), after the model
-    wrote L(q_d) and J_L(q_d) q̇_d into ``state[0]`` and ``state[1]``.
+    wrote L(q_d) and J_L(q_d) q̇_d into ``state[0]`` and ``state[1]`` (``cable_state_into``).
 
     ``per_cable`` rows: λ0, Λ_m, K_m; ``state`` rows: L(q_d), J_L q̇_d, t_d of the previous
     step, ṫ_d, θ̇_m,r of the previous step; ``scalars``: EA, k_t, Ĵ_m, B̂_m, motor_torque_max;
@@ -176,6 +176,7 @@ class MotorLoop(PythonBlock):
         self._difference = p.tension_rate == "difference"
         self._scalars = np.array([self.stiffness_ea, self.k_t, self.inertia, self.damping, self.torque_max])
         self._state = np.zeros((5, c))
+        self._cable_state = self._state[:2]  #: L(q_d) and J_L(q_d) q̇_d, written by the robot model
         self._cable_state_into = robot.cable_state_into
         return (
             Port("tension_desired", c, "N", "desired drum tensions t_d"),
@@ -191,10 +192,11 @@ class MotorLoop(PythonBlock):
     def desired_motor_angle(self, tension: np.ndarray, q_desired: np.ndarray) -> np.ndarray:
         """θ_m,d (rad) for desired tensions and pose (the law's first two lines; for checks)."""
         c = self.robot.n_cables
-        length, rate, out = np.zeros(c), np.zeros(c), np.zeros(c)
+        cable_state, out = np.zeros((2, c)), np.zeros(c)
         q_desired = np.ascontiguousarray(q_desired, dtype=float)
-        self._cable_state_into(q_desired, np.zeros_like(q_desired), length, rate)
-        _desired_angles(np.ascontiguousarray(tension, dtype=float), length, self.lambda0, self.stiffness_ea, self.k_t, out)
+        self._cable_state_into(q_desired, np.zeros_like(q_desired), cable_state)
+        _desired_angles(np.ascontiguousarray(tension, dtype=float), cable_state[0], self.lambda0, self.stiffness_ea,
+                        self.k_t, out)
         return out
 
     def initialize(self, t0: float) -> None:
@@ -205,7 +207,7 @@ class MotorLoop(PythonBlock):
 
     def step(self, t: float, dt: float) -> None:
         inputs, state = self.inputs, self._state
-        self._cable_state_into(inputs["q_desired"], inputs["qd_desired"], state[0], state[1])
+        self._cable_state_into(inputs["q_desired"], inputs["qd_desired"], self._cable_state)
         _motor_step(inputs["tension_desired"], inputs["motor_angle"], inputs["motor_velocity"], self._per_cable, state,
                     self._scalars, dt, self._first, self._difference, self.output_buffer)
         self._first = False

@@ -76,10 +76,11 @@ class CableRobot(ABC):
         """dL/dt = (∂L/∂q) q̇ (m/s)."""
         return self.cable_jacobian(q) @ np.asarray(qd, dtype=float)
 
-    def cable_state_into(self, q: np.ndarray, qd: np.ndarray, length: np.ndarray, rate: np.ndarray) -> None:
-        """L(q) into ``length`` and (∂L/∂q) q̇ into ``rate`` (the motor loop's per-step call)."""
-        length[:] = self.cable_lengths(q)
-        rate[:] = self.cable_velocities(q, qd)
+    def cable_state_into(self, q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
+        """L(q) into ``out[0]`` and (∂L/∂q) q̇ into ``out[1]`` (``out``: 2 × n_cables, m and
+        m/s): the motor loop's per-step call; families may replace it by a compiled one."""
+        out[0] = self.cable_lengths(q)
+        out[1] = self.cable_velocities(q, qd)
 
     # --- statics and dynamics --------------------------------------------------------------
     @abstractmethod

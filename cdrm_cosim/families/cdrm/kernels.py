@@ -184,17 +184,18 @@ def cable_lengths(q, n_joints, disc_offset, hole_y, hole_z, home_length):
 
 
 @njit(**_JIT)
-def cable_state_into(q, qd, n_joints, disc_offset, hole_y, hole_z, home_length, length, rate):
-    """L(q) into ``length`` and J_L(q) q̇ into ``rate`` (m, m/s): one crossing-geometry pass."""
-    geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
+def cable_state_into(n_joints, disc_offset, cable_geometry, q, qd, out):
+    """L(q) into ``out[0]`` and J_L(q) q̇ into ``out[1]`` (m, m/s) in one crossing-geometry pass;
+    ``cable_geometry`` rows: hole y, hole z (m), home cable length (m)."""
+    geometry = crossing_geometry(q, n_joints, disc_offset, cable_geometry[0], cable_geometry[1])
     for c in range(3 * n_joints):
-        value = home_length[c]
+        value = cable_geometry[2, c]
         velocity = 0.0
         for i in range(c // 3 + 1):
             value += geometry[0, c, i] - 2.0 * disc_offset
             velocity += geometry[1, c, i] * qd[2 * i] + geometry[2, c, i] * qd[2 * i + 1]
-        length[c] = value
-        rate[c] = velocity
+        out[0, c] = value
+        out[1, c] = velocity
 
 
 @njit(**_JIT)

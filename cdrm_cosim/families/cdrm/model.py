@@ -13,6 +13,7 @@ Joint order: u1 pitch, u1 yaw, u2 pitch, ...; cable c = 3(k-1) + (j-1) drives jo
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -79,8 +80,10 @@ class CdrmRobot(CableRobot):
             joint_viscous=f.joint_viscous, t_min=self.t_min, t_max=self.t_max,
         )
         self._scalars = np.array([values[name] for name in kernels.SCALARS])
-        #: the crossing-geometry arguments of the cable kernels after (q, q̇)
-        self._cable_geometry = (n, a, self._hole_y, self._hole_z, self.home_cable_length)
+        #: L(q) and J_L(q) q̇ into a (2, n_cables) array in one compiled call (the protocol's
+        #: ``cable_state_into``, bound to this robot's geometry)
+        self.cable_state_into = partial(kernels.cable_state_into, n, a,
+                                        np.array([self._hole_y, self._hole_z, self.home_cable_length]))
         self.home_screws = np.zeros((6, self.n_dof))
         for i in range(n):
             centre = np.array([i * g.link_pitch, 0.0, 0.0])
@@ -158,10 +161,6 @@ class CdrmRobot(CableRobot):
             self._body_inertia, self.params.geometry.link_pitch, self.params.friction.joint_viscous,
             float(payload),
         )
-
-    def cable_state_into(self, q: np.ndarray, qd: np.ndarray, length: np.ndarray, rate: np.ndarray) -> None:
-        """L(q) into ``length`` and J_L(q) q̇ into ``rate`` in one compiled crossing-geometry pass."""
-        kernels.cable_state_into(q, qd, *self._cable_geometry, length, rate)
 
     def structure_matrix(self, q: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:
         """Joint torque per unit drum tension (n_dof × n_cables) in the allocator's reduced form
