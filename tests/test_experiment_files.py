@@ -171,7 +171,7 @@ def test_variant_drops_blocks_with_their_connections_signals_and_report(tmp_path
     from cdrm_cosim.experiment import load_experiment
 
     path = tmp_path / "v.toml"
-    path.write_text(CDRM + """
+    path.write_text((CDRM + """
 [blocks.extra]
 type = "saturation"
 period = 0.001
@@ -183,13 +183,13 @@ time = 0.005
 target = "extra.lower"
 value = -0.5
 [variants.joint-torque]
+connections = ["controller.command -> plant.tau"]
 [variants.ideal-cable]
 drop = ["extra"]
 connections = ["allocator.tension -> plant.tension", "controller.command -> allocator.tau",
                "plant.q -> allocator.q", "plant.qd -> allocator.qd"]
 blocks.allocator = { type = "tension_allocator", period = 0.001, params = { robot = "cdrm8" } }
-""".replace('connections = ["controller.command -> plant.tau", ', 'connections = ["plant.q -> extra.u", ')
-        .replace('[experiment]', '[experiment]', 1))
+""").replace('connections = ["controller.command -> plant.tau", ', 'connections = ["plant.q -> extra.u", '))
     base = load_experiment(path)
     assert base.fidelity == "joint-torque" and base.levels == ("joint-torque", "ideal-cable")
     wired = load_experiment(path, fidelity="ideal-cable")
