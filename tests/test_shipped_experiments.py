@@ -1,0 +1,33 @@
+"""Every shipped experiment runs at every plant fidelity level it declares (0.1 s of each), and
+run.json records the level the run used."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cdrm_cosim import cli
+from cdrm_cosim.experiment import load_experiment
+
+EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.toml"))
+RUNS = [(path, level) for path in EXPERIMENTS for level in (load_experiment(path).levels or (None,))]
+
+
+def test_every_closed_loop_cdrm_experiment_declares_every_level():
+    """A closed loop on a CDRM plant can run at each of the family's four levels."""
+    for name in ("cdrm8_adaptive_vs_pid", "cdrm8_payload", "cdrm8_pid_joint_torque"):
+        path = next(p for p in EXPERIMENTS if p.stem == name)
+        assert set(load_experiment(path).levels) == {"joint-torque", "ideal-cable", "motor-cable", "split"}, name
+
+
+@pytest.mark.parametrize("path, level", RUNS, ids=[f"{p.stem}-{level}" for p, level in RUNS])
+def test_shipped_experiment_runs_at_each_declared_level(tmp_path, path, level):
+    args = ["run", str(path), "--set", "experiment.duration=0.1", "--out", str(tmp_path), "--no-figures"]
+    assert cli.main(args + (["--fidelity", level] if level else [])) == 0
+    metadata = json.loads((tmp_path / "run.json").read_text())
+    assert metadata["status"] == "complete", metadata["reason"]
+    assert metadata["fidelity"] == (level or None)
+    for plant in ([metadata["resolved_experiment"].get("plant")] + list(metadata["resolved_experiment"].get("plants", {}).values())):
+        if plant:
+            assert plant["fidelity"] == level
+    assert metadata["rows"] > 1
