@@ -1,0 +1,47 @@
+"""Sketch a robot at a pose into a PNG: its family's ``draw``. The pose is the robot's
+generalised position (for the CDRM its joint angles in rad, u1 pitch, u1 yaw, …), one value
+(for every coordinate) or n_dof values; by default the home pose (all zeros)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from cdrm_cosim.errors import UsageError
+from cdrm_cosim.family import family_of, load_model
+from plant_models.robot_files import load_robot_file
+
+NAME = "draw"
+HELP = "sketch a robot at a pose (PNG)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("robot", help="robot name or robot-file path (cdrm-cosim list robots)")
+    parser.add_argument("--pose", default="0", help="comma-separated generalised position, 1 or n_dof values "
+                                                    "(default 0: home)")
+    parser.add_argument("--out", type=Path, help="the PNG file (default ROBOT.png)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    robot_file = load_robot_file(args.robot)
+    model = load_model(args.robot)
+    try:
+        values = np.array([float(v) for v in args.pose.split(",")])
+    except ValueError:
+        raise UsageError(f"--pose: expected comma-separated numbers, got {args.pose!r}") from None
+    if values.size not in (1, model.n_dof):
+        raise UsageError(f"--pose: {robot_file.name} needs 1 or {model.n_dof} values, got {values.size}")
+    pose = np.broadcast_to(values, (model.n_dof,)).copy()
+    ax = family_of(robot_file.family).draw(model, pose)
+    out = args.out or Path(f"{robot_file.name}.png")
+    ax.figure.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    print(out)
+    return 0
