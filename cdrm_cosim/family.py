@@ -19,8 +19,6 @@ commands — reaches a family only through here and :mod:`plant_models.family`.
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -29,6 +27,7 @@ from typing import Any, Callable
 
 from plant_models.datafiles import ConfigError, ParameterError
 from plant_models.family import PlantFamily, register_plant_family
+from plant_models.registry import FamilyRegistry
 from plant_models.robot_files import load_robot_file
 
 
@@ -47,29 +46,19 @@ class Family:
         return self.plant.name
 
 
-_FAMILIES: dict[str, Family] = {}
-_DISCOVERED = False
+#: the robot families (``cdrm_cosim/families/*`` and any registered)
+FAMILIES: FamilyRegistry[Family] = FamilyRegistry("cdrm_cosim.families")
 
 
 def register_family(family: Family) -> Family:
     """Add a family, its plant side included (refused if another with its name is registered)."""
-    known = _FAMILIES.get(family.name)
-    if known is not None and known is not family:
-        raise ValueError(f"robot family {family.name!r} registered twice")
     register_plant_family(family.plant)
-    _FAMILIES[family.name] = family
-    return family
+    return FAMILIES.register(family)
 
 
 def families() -> dict[str, Family]:
     """Every registered family by name (the shipped ones discovered on first use)."""
-    global _DISCOVERED
-    if not _DISCOVERED:
-        _DISCOVERED = True
-        package = importlib.import_module("cdrm_cosim.families")
-        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
-            register_family(importlib.import_module(module.name).FAMILY)
-    return dict(_FAMILIES)
+    return FAMILIES.all()
 
 
 def family_of(robot_family: PlantFamily) -> Family:

@@ -10,20 +10,20 @@ file's ``[robot] model``. Its plant side — a package ``plant_models/families/N
 - ``levels``: its plant fidelity levels, each a set of FMU definitions (one FMU, or several
   coupled inside the plant, e.g. the ``split`` drive + arm) and their internal couplings.
 
-The registry discovers the packages under ``plant_models/families`` (it names none) and
-takes more with :func:`register_plant_family` (e.g. a family defined in a test).
+The registry (:data:`PLANT_FAMILIES`) discovers the packages under ``plant_models/families``
+(it names none) and takes more with :func:`register_plant_family` (e.g. a family defined in
+a test).
 """
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 from plant_models.fmugen import PlantDefinition
+from plant_models.registry import FamilyRegistry
 
 
 @dataclass(frozen=True)
@@ -62,28 +62,18 @@ class PlantFamily:
         return self.levels[name]
 
 
-_FAMILIES: dict[str, PlantFamily] = {}
-_DISCOVERED = False
+#: the plant sides of the robot families (``plant_models/families/*`` and any registered)
+PLANT_FAMILIES: FamilyRegistry[PlantFamily] = FamilyRegistry("plant_models.families")
 
 
 def register_plant_family(family: PlantFamily) -> PlantFamily:
-    """Add a family (refused if another with its name is registered)."""
-    known = _FAMILIES.get(family.name)
-    if known is not None and known is not family:
-        raise ValueError(f"robot family {family.name!r} registered twice")
-    _FAMILIES[family.name] = family
-    return family
+    """Add a family's plant side (refused if another with its name is registered)."""
+    return PLANT_FAMILIES.register(family)
 
 
 def plant_families() -> dict[str, PlantFamily]:
-    """Every registered family by name (the shipped ones discovered on first use)."""
-    global _DISCOVERED
-    if not _DISCOVERED:
-        _DISCOVERED = True
-        package = importlib.import_module("plant_models.families")
-        for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
-            register_plant_family(importlib.import_module(module.name).FAMILY)
-    return dict(_FAMILIES)
+    """Every registered family's plant side by name (the shipped ones discovered on first use)."""
+    return PLANT_FAMILIES.all()
 
 
 def fmu_model_name(robot_name: str, kind: str) -> str:

@@ -61,8 +61,8 @@ connections = ["controller.command -> plant.tau"]
 @pytest.fixture
 def pendulum(monkeypatch):
     """The pendulum family registered for one test (the registries are restored after it)."""
-    monkeypatch.setattr(plant_registry, "_FAMILIES", dict(plant_registry.plant_families()))
-    monkeypatch.setattr(controller_registry, "_FAMILIES", dict(controller_registry.families()))
+    monkeypatch.setattr(plant_registry.PLANT_FAMILIES, "_items", plant_registry.plant_families())
+    monkeypatch.setattr(controller_registry.FAMILIES, "_items", controller_registry.families())
     controller_registry.load_model.cache_clear()
     controller_registry.register_family(pendulum_family.FAMILY)
     yield pendulum_family.FAMILY

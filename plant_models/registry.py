@@ -1,0 +1,37 @@
+"""A registry of robot families by name, with the packages of one namespace discovered on
+first use (each package's ``FAMILY``), so the generic code that asks it names no family."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from typing import Generic, TypeVar
+
+T = TypeVar("T")
+
+
+class FamilyRegistry(Generic[T]):
+    """Families (objects with a ``name``) by name; the packages under ``namespace`` are
+    imported and their ``FAMILY`` registered the first time the registry is read."""
+
+    def __init__(self, namespace: str):
+        self.namespace = namespace
+        self._items: dict[str, T] = {}
+        self._discovered = False
+
+    def register(self, family: T) -> T:
+        """Add a family; refused if another with its name is registered."""
+        known = self._items.get(family.name)
+        if known is not None and known is not family:
+            raise ValueError(f"robot family {family.name!r} registered twice")
+        self._items[family.name] = family
+        return family
+
+    def all(self) -> dict[str, T]:
+        """Every registered family by name (the namespace's packages discovered on first use)."""
+        if not self._discovered:
+            self._discovered = True
+            package = importlib.import_module(self.namespace)
+            for module in pkgutil.iter_modules(package.__path__, package.__name__ + "."):
+                self.register(importlib.import_module(module.name).FAMILY)
+        return dict(self._items)
