@@ -226,7 +226,7 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
                 rows.write_before(_written_until(runs, chunk_end if chunk_end < end_ns else end_ns + 1))
                 if all(r.status != "complete" for r in runs):
                     break
-                bar.update((min(chunk_end, end_ns) - shown) / 1e9)
+                bar.update(min((min(chunk_end, end_ns) - shown) / 1e9, bar.total - bar.n))  # no float overshoot
                 shown = min(chunk_end, end_ns)
         except KeyboardInterrupt:
             status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
