@@ -289,10 +289,12 @@ def apply_variant(table: dict, variant: VariantSection, level: str, path: Path) 
                        if not isinstance(e, dict) or _named_block(str(e.get("target", ""))) not in dropped]
     report = table.get("report")
     if isinstance(report, dict):
-        keep = lambda entry: {k: v for k, v in entry.items()  # noqa: E731
-                              if k in ("label", "reference", "title") or not isinstance(v, str)
-                              or _named_block(v) not in dropped}
-        wired["report"] = {**keep(report), "loops": [keep(loop) if isinstance(loop, dict) else loop
+        def kept(entry: dict) -> dict:
+            """The entry without the signals of dropped blocks (labels and the reference stay)."""
+            return {k: v for k, v in entry.items() if k in ("label", "reference", "title")
+                    or not isinstance(v, str) or _named_block(v) not in dropped}
+
+        wired["report"] = {**kept(report), "loops": [kept(loop) if isinstance(loop, dict) else loop
                                                       for loop in report.get("loops", [])]}
     wired.pop("variants", None)
     return wired

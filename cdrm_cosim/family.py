@@ -62,7 +62,7 @@ def families() -> dict[str, Family]:
 
 
 def family_of(robot_family: PlantFamily) -> Family:
-    """The controller side of a plant family (a ConfigError-free KeyError if it has none)."""
+    """The controller side of a plant family (KeyError if only its plant side is registered)."""
     return families()[robot_family.name]
 
 
