@@ -19,6 +19,8 @@ import numpy as np
 import piqp
 from scipy.optimize import linprog, lsq_linear
 
+from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into
+
 
 @dataclass(slots=True)
 class AllocationResult:
@@ -86,6 +88,19 @@ def allocate_lp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: f
 
     tension = lsq_linear(structure, force, bounds=(t_min, t_max)).x
     return AllocationResult(tension, "infeasible", float(tension.sum()), "lp", torque=force)
+
+
+def allocate_one_redundancy(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float) -> AllocationResult:
+    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max in closed form, for one more cable
+    than degrees of freedom (:mod:`~cdrm_cosim.cable.one_redundancy`)."""
+    n_dof, n_cables = structure.shape
+    if n_cables != n_dof + 1:
+        raise ValueError(f"one redundancy needs n_dof + 1 cables, got {n_cables} for {n_dof} DOF")
+    tension, internal = np.empty(n_cables), np.empty(n_cables)
+    failed = allocate_one_redundancy_into(np.ascontiguousarray(structure, dtype=float),
+                                          np.ascontiguousarray(force, dtype=float), t_min, t_max, tension, internal)
+    return AllocationResult(tension, "infeasible" if failed else "ok", float(tension @ tension), "null_space",
+                            torque=np.asarray(force, dtype=float))
 
 
 #: the shared allocation methods by name

@@ -45,7 +45,8 @@ from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.family import check_model
 from plant_models.datafiles import ParameterError
 
-_POLICIES = ("best_effort", "hold", "raw")
+#: what an infeasible step outputs (see the module docstring)
+POLICIES = ("best_effort", "hold", "raw")
 
 
 @register_block("tension_allocator")
@@ -64,21 +65,26 @@ class TensionAllocator(PythonBlock):
             if self.method is not None and self.method not in robot.allocation_methods:
                 raise ParameterError("method", f"must be one of {', '.join(robot.allocation_methods)} for "
                                                f"{robot.name!r}, got {self.method!r}")
-            if self.policy not in _POLICIES:
-                raise ParameterError("policy", f"must be one of {', '.join(_POLICIES)}, got {self.policy!r}")
+            if self.policy not in POLICIES:
+                raise ParameterError("policy", f"must be one of {', '.join(POLICIES)}, got {self.policy!r}")
 
     feedthrough = True
 
     def declare_ports(self):
         robot = self.robot = check_model(self.params.robot, CableRobot)
         self._allocate = robot.allocation_step(self.params.method or robot.allocation_methods[0])
-        n, c = robot.n_dof, robot.n_cables
+        n = robot.n_dof
         return (
             Port("q", n, robot.position_unit, "position"),
             Port("qd", n, robot.velocity_unit, "velocity"),
             Port("tau", n, robot.force_unit, "generalised force demand"),
-        ), (
-            Port("tension", c, "N", "desired drum tensions t_d"),
+        ), self.output_ports_of(robot)
+
+    @staticmethod
+    def output_ports_of(robot: CableRobot) -> tuple[Port, ...]:
+        """The allocator's outputs for ``robot`` (shared with blocks built on this one)."""
+        return (
+            Port("tension", robot.n_cables, "N", "desired drum tensions t_d"),
             Port("infeasible", 1, "", "1 when this step's allocation was infeasible"),
             Port("infeasible_count", 1, "", "infeasible steps so far"),
             Port("failed_cable", 1, "", "0, or the cable with the largest bound violation"),
@@ -92,10 +98,16 @@ class TensionAllocator(PythonBlock):
             array[:] = 0.0
         self.outputs["tension"][:] = self.robot.t_min
 
+    def _allocate_step(self, tension: np.ndarray) -> int:
+        """This step's allocation into ``tension``: 0 when feasible (a subclass with other
+        inputs replaces it)."""
+        inputs = self.inputs
+        return self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension)
+
     def step(self, t: float, dt: float) -> None:
-        inputs, outputs = self.inputs, self.outputs
+        outputs = self.outputs
         tension = outputs["tension"]
-        if self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension) == 0:
+        if self._allocate_step(tension) == 0:
             if self.params.policy == "hold":
                 self._last_feasible[:] = tension
             self._have_feasible = True

@@ -28,6 +28,22 @@ def _strip(coefficients: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(coefficients[i:])
 
 
+def discretise(numerator, denominator, dt: float, method: str):
+    """G(s) = numerator/denominator (highest power first) discretised at ``dt`` s with
+    ``control.c2d(..., method)`` and realised as ``control.ss``: (A, B, C, D) of
+    x_(k+1) = A x_k + B u_k, y_k = C x_k + D u_k (B and C as vectors), and the discrete TF."""
+    import control  # imported here: slow import, only blocks with a transfer function need it
+
+    with warnings.catch_warnings():
+        # scipy flags discrete numerators with (exact) leading zeros, e.g. "euler" of a
+        # second-order G; they are stripped and harmless
+        warnings.simplefilter("ignore", BadCoefficients)
+        discrete = control.c2d(control.tf(list(numerator), list(denominator)), dt, method=method)
+        realisation = control.ss(discrete)
+    return (np.asarray(realisation.A, dtype=float), np.asarray(realisation.B, dtype=float)[:, 0],
+            np.asarray(realisation.C, dtype=float)[0, :], float(np.asarray(realisation.D)[0, 0]), discrete)
+
+
 @register_block("transfer_function")
 class TransferFunction(PythonBlock):
     """y = G(s) u element-wise, G(s) = (b_0 s^m + … + b_m) / (a_0 s^p + … + a_p)
@@ -83,19 +99,8 @@ class TransferFunction(PythonBlock):
         self.outputs["y"][:] = 0.0
 
     def _discretise(self, dt: float) -> None:
-        import control  # imported here: slow import, only blocks of this type need it
-
         p = self.params
-        with warnings.catch_warnings():
-            # scipy flags discrete numerators with (exact) leading zeros, e.g. "euler" of a
-            # second-order G; they are stripped and harmless
-            warnings.simplefilter("ignore", BadCoefficients)
-            self.discrete = control.c2d(control.tf(list(p.numerator), list(p.denominator)), dt, method=p.method)
-            realisation = control.ss(self.discrete)
-        self._a = np.asarray(realisation.A, dtype=float)
-        self._b = np.asarray(realisation.B, dtype=float)[:, 0]
-        self._c = np.asarray(realisation.C, dtype=float)[0, :]
-        self._d = float(np.asarray(realisation.D)[0, 0])
+        self._a, self._b, self._c, self._d, self.discrete = discretise(p.numerator, p.denominator, dt, p.method)
         if self._d != 0.0 and not self.feedthrough:  # cannot happen by the rule in __init__
             raise RuntimeError(f"block {self.name!r}: discrete D = {self._d} but no feed-through declared")
         self._x = np.zeros((self.params.size, self._a.shape[0]))  # one state row per element

@@ -1,0 +1,74 @@
+"""Compiled (numba) kernels of the KNTU planar robot's controller side
+(``docs/families/kntu.md``): the Jacobian in the paper's form (linear in the kinematic
+parameters b, with measured cable lengths), the kinematic regressor Y_K, and one step of the
+task-space adaptive law. They write into preallocated arrays, for the per-tick blocks."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, fastmath=False, error_model="numpy")
+
+
+@njit(**_JIT)
+def jacobian_transpose_into(x, lengths, b, angles, signs_x, signs_y, out):
+    """Jᵀ (3 × 4) into ``out``: S_ix = (x_G − s_x x_A/2 + R_B cos φ_i)/l_i,
+    S_iy = (y_G − s_y y_A/2 + R_B sin φ_i)/l_i,
+    S_iz = (R_B(y_G cos φ_i − x_G sin φ_i) + s_x (x_A R_B)/2 sin φ_i − s_y (y_A R_B)/2 cos φ_i)/l_i."""
+    for i in range(4):
+        phi = x[2] + angles[i]
+        c, s = math.cos(phi), math.sin(phi)
+        out[0, i] = (x[0] - signs_x[i] * b[0] / 2 + b[2] * c) / lengths[i]
+        out[1, i] = (x[1] - signs_y[i] * b[1] / 2 + b[2] * s) / lengths[i]
+        out[2, i] = (b[2] * (x[1] * c - x[0] * s) + signs_x[i] * b[3] / 2 * s - signs_y[i] * b[4] / 2 * c) / lengths[i]
+
+
+@njit(**_JIT)
+def kinematic_regressor_into(x, lengths, internal, angles, signs_x, signs_y, out):
+    """Y_K(x, L, Q) (3 × 5) of the paper's Eq. 22 into ``out``."""
+    for r in range(3):
+        for k in range(5):
+            out[r, k] = 0.0
+    for i in range(4):
+        phi = x[2] + angles[i]
+        c, s = math.cos(phi), math.sin(phi)
+        q_l = internal[i] / lengths[i]
+        out[0, 0] -= 0.5 * signs_x[i] * q_l
+        out[0, 2] += c * q_l
+        out[1, 1] -= 0.5 * signs_y[i] * q_l
+        out[1, 2] += s * q_l
+        out[2, 2] += (x[1] * c - x[0] * s) * q_l
+        out[2, 3] += 0.5 * signs_x[i] * s * q_l
+        out[2, 4] -= 0.5 * signs_y[i] * c * q_l
+
+
+@njit(**_JIT)
+def adaptive_step(x, xd, x_d, xd_d, xdd_d, gains, gravity, a_hat, dt, out):
+    """One step of the paper's Eq. 9-18 (C = 0): x̃ = x − x_d, S = x̃̇ + Λx̃, ẍ_r = ẍ_d − Λx̃̇,
+    f = Y_D(ẍ_r) â − K_D S, then â ← â − dt Γ Y_Dᵀ S (Γ = Γ_D⁻¹). ``gains`` rows: Λ, K_D (3
+    each) and Γ (2, in row 2); ``out`` rows: f, S, x̃."""
+    for k in range(3):
+        error = x[k] - x_d[k]
+        rate_error = xd[k] - xd_d[k]
+        out[1, k] = rate_error + gains[0, k] * error
+        out[2, k] = error
+    xdd_r0 = xdd_d[0] - gains[0, 0] * (xd[0] - xd_d[0])
+    xdd_r1 = xdd_d[1] - gains[0, 1] * (xd[1] - xd_d[1])
+    xdd_r2 = xdd_d[2] - gains[0, 2] * (xd[2] - xd_d[2])
+    out[0, 0] = xdd_r0 * a_hat[0] - gains[1, 0] * out[1, 0]
+    out[0, 1] = (xdd_r1 + gravity) * a_hat[0] - gains[1, 1] * out[1, 1]
+    out[0, 2] = xdd_r2 * a_hat[1] - gains[1, 2] * out[1, 2]
+    a_hat[0] -= dt * gains[2, 0] * (xdd_r0 * out[1, 0] + (xdd_r1 + gravity) * out[1, 1])
+    a_hat[1] -= dt * gains[2, 1] * xdd_r2 * out[1, 2]
+
+
+@njit(**_JIT)
+def pose_rate_into(x, lengths, rates, b, angles, signs_x, signs_y, jacobian_t, out):
+    """ẋ = J⁺ L̇ = (JᵀJ)⁻¹ Jᵀ L̇ (least squares over the 4 cables) into ``out``; J from the pose,
+    the measured lengths and b; ``jacobian_t`` is scratch (3 × 4)."""
+    jacobian_transpose_into(x, lengths, b, angles, signs_x, signs_y, jacobian_t)
+    normal = jacobian_t @ jacobian_t.T
+    out[:] = np.linalg.solve(normal, jacobian_t @ rates)
