@@ -22,6 +22,24 @@ def _det3(m):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
+def solve3(m, v, out):
+    """out = m⁻¹ v for a 3 × 3 m (adjugate over determinant)."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    c10 = m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]
+    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
+    c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
+    c20 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+    c21 = m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]
+    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    out[0] = (c00 * v[0] + c10 * v[1] + c20 * v[2]) / det
+    out[1] = (c01 * v[0] + c11 * v[1] + c21 * v[2]) / det
+    out[2] = (c02 * v[0] + c12 * v[1] + c22 * v[2]) / det
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
 def _worst_violation(t0, null, alpha, t_min, t_max):
     worst = -np.inf
     for i in range(t0.shape[0]):
@@ -45,7 +63,13 @@ def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, intern
         det = _det3(minor) if n == 3 else np.linalg.det(minor)
         null[j] = -det if j % 2 else det
     null /= np.sqrt(np.sum(null * null))
-    t0 = structure.T @ np.linalg.solve(structure @ structure.T, force)
+    normal = structure @ structure.T
+    if n == 3:
+        weights = np.empty(3)
+        solve3(normal, force, weights)
+    else:
+        weights = np.linalg.solve(normal, force)
+    t0 = structure.T @ weights
     low, high = -np.inf, np.inf
     for i in range(c):
         if null[i] > 0.0:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numba import njit
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic._common import ParameterError, broadcast, element_count
@@ -117,24 +118,29 @@ class ExponentialSource(_Source):
         n = self.element_count()
         p = self.params
         self._a, self._r, self._offset = (broadcast(v, n) for v in (p.amplitude, p.rate, p.offset))
+        self._hold = math.inf if p.hold_time is None else p.hold_time
+        self._rows = self.output_buffer.reshape(3, n)  #: q, qd, qdd as rows of the output buffer
 
-    def _evaluate(self, t, q, qd, qdd):
-        tau = t - self.params.t_start
-        hold = self.params.hold_time
+    def step(self, t: float, dt: float) -> None:
+        _exponential_into(t - self.params.t_start, self._hold, self._a, self._r, self._offset, self._rows)
+
+
+@njit(cache=True, error_model="numpy")
+def _exponential_into(tau, hold, amplitude, rate, offset, rows):
+    """The exponential source's q, qd, qdd at τ = t − t_start into ``rows`` (3 × n)."""
+    for i in range(amplitude.shape[0]):
         if tau < 0.0:
-            q[:] = self._offset
-            qd[:] = 0.0
-            qdd[:] = 0.0
-        elif hold is None or tau < hold:
-            decay = self._a * np.exp(-self._r * tau)
-            q[:] = self._offset + self._a - decay
-            qd[:] = self._r * decay
-            qdd[:] = -self._r * self._r * decay
+            rows[0, i], rows[1, i], rows[2, i] = offset[i], 0.0, 0.0
+        elif tau < hold:
+            decay = amplitude[i] * math.exp(-rate[i] * tau)
+            rows[0, i] = offset[i] + amplitude[i] - decay
+            rows[1, i] = rate[i] * decay
+            rows[2, i] = -rate[i] * rate[i] * decay
         else:
-            decay = self._a * np.exp(-self._r * (tau - hold))
-            q[:] = self._offset + decay
-            qd[:] = -self._r * decay
-            qdd[:] = self._r * self._r * decay
+            decay = amplitude[i] * math.exp(-rate[i] * (tau - hold))
+            rows[0, i] = offset[i] + decay
+            rows[1, i] = -rate[i] * decay
+            rows[2, i] = rate[i] * rate[i] * decay
 
 
 @register_block("sinusoid")
@@ -164,18 +170,25 @@ class SinusoidSource(_Source):
             broadcast(v, n) for v in (p.amplitude, p.frequency, p.phase, p.offset)
         )
         self._omega = 2.0 * math.pi * self._f
+        self._t_end = math.inf if p.t_end is None else p.t_end
+        self._rows = self.output_buffer.reshape(3, n)  #: q, qd, qdd as rows of the output buffer
 
-    def _evaluate(self, t, q, qd, qdd):
-        if self.params.t_end is not None and t >= self.params.t_end:
-            q[:] = self._offset
-            qd[:] = 0.0
-            qdd[:] = 0.0
-            return
-        angle = self._omega * t + self._phase
-        sine = self._a * np.sin(angle)
-        q[:] = self._offset + sine
-        qd[:] = self._omega * self._a * np.cos(angle)
-        qdd[:] = -self._omega * self._omega * sine
+    def step(self, t: float, dt: float) -> None:
+        _sinusoid_into(t, self._t_end, self._a, self._omega, self._phase, self._offset, self._rows)
+
+
+@njit(cache=True, error_model="numpy")
+def _sinusoid_into(t, t_end, amplitude, omega, phase, offset, rows):
+    """The sinusoid source's q, qd, qdd at t into ``rows`` (3 × n)."""
+    for i in range(amplitude.shape[0]):
+        if t >= t_end:
+            rows[0, i], rows[1, i], rows[2, i] = offset[i], 0.0, 0.0
+        else:
+            angle = omega[i] * t + phase[i]
+            sine = amplitude[i] * math.sin(angle)
+            rows[0, i] = offset[i] + sine
+            rows[1, i] = omega[i] * amplitude[i] * math.cos(angle)
+            rows[2, i] = -omega[i] * omega[i] * sine
 
 
 _PLANE_AXES = {  # normal axis → (e1, e2), right-handed: e1 × e2 = normal

@@ -66,29 +66,26 @@ class KntuAdaptiveController(PythonBlock):
         self._gains[0], self._gains[1], self._gains[2, :2] = broadcast(p.Lambda, 3), broadcast(p.K_D, 3), broadcast(p.Gamma, 2)
         self._a0 = robot.dynamic_parameters.copy() if p.a0 is None else np.array(p.a0, dtype=float)
         self._a_hat = self._a0.copy()
-        self._result = np.zeros((3, 3))
         pose, rate, accel = robot.position_unit, robot.velocity_unit, robot.acceleration_unit
         return (
             Port("x", 3, pose, "measured pose"), Port("xd", 3, rate, "measured velocity"),
             Port("x_desired", 3, pose), Port("xd_desired", 3, rate), Port("xdd_desired", 3, accel),
-        ), (
+        ), (  # wrench, sliding, pose_error first: the kernel writes them as rows of the output buffer
             Port("wrench", 3, robot.force_unit, "wrench the cables should apply"),
             Port("sliding", 3, rate, "S = x̃̇ + Λx̃"),
-            Port("a_hat", 2, "kg,kg.m2", "dynamic parameter estimate (m, I_z)"),
             Port("pose_error", 3, pose, "x − x_d"),
+            Port("a_hat", 2, "kg,kg.m2", "dynamic parameter estimate (m, I_z)"),
         )
 
     def initialize(self, t0: float) -> None:
+        self._rows = self.output_buffer[:9].reshape(3, 3)  #: wrench, sliding, pose_error
+        self._gravity = self.robot.params.geometry.gravity
         self._a_hat[:] = self._a0
         for array in self.outputs.values():
             array[:] = 0.0
         self.outputs["a_hat"][:] = self._a0
 
     def step(self, t: float, dt: float) -> None:
-        inputs, outputs, result = self.inputs, self.outputs, self._result
-        outputs["a_hat"][:] = self._a_hat  # the estimate this step's wrench uses
+        inputs = self.inputs
         kernels.adaptive_step(inputs["x"], inputs["xd"], inputs["x_desired"], inputs["xd_desired"], inputs["xdd_desired"],
-                              self._gains, self.robot.params.geometry.gravity, self._a_hat, dt, result)
-        outputs["wrench"][:] = result[0]
-        outputs["sliding"][:] = result[1]
-        outputs["pose_error"][:] = result[2]
+                              self._gains, self._gravity, self._a_hat, dt, self._rows, self.outputs["a_hat"])

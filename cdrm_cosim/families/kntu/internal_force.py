@@ -25,9 +25,8 @@ import numpy as np
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.python_block import register_block
 from cdrm_cosim.cable.allocator import POLICIES, TensionAllocator
-from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into
 from cdrm_cosim.families.kntu import kernels
-from cdrm_cosim.families.kntu.model import KntuRobot, winch_signs
+from cdrm_cosim.families.kntu.model import KntuRobot
 from cdrm_cosim.family import check_model
 from plant_models.datafiles import ParameterError
 
@@ -49,7 +48,6 @@ class KntuInternalForce(TensionAllocator):
     def declare_ports(self):
         robot = self.robot = check_model(self.params.robot, KntuRobot)
         self._jacobian_t = np.empty((3, 4))
-        self._signs = winch_signs()
         return (
             Port("wrench", 3, robot.force_unit, "wrench f the cables should apply"),
             Port("x", 3, robot.position_unit, "measured pose"),
@@ -58,8 +56,7 @@ class KntuInternalForce(TensionAllocator):
         ), self.output_ports_of(robot) + (Port("internal", 4, "N", "internal forces Q in the null space of Ĵᵀ"),)
 
     def _allocate_step(self, tension: np.ndarray) -> int:
-        inputs, jacobian_t = self.inputs, self._jacobian_t
-        kernels.jacobian_transpose_into(inputs["x"], inputs["cable_length"], inputs["b_hat"],
-                                        self.robot.attachment_angles, *self._signs, jacobian_t)
-        return allocate_one_redundancy_into(-jacobian_t, inputs["wrench"], self.robot.t_min, self.robot.t_max,
-                                            tension, self.outputs["internal"])
+        inputs = self.inputs
+        return kernels.internal_force_into(inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"],
+                                           self.robot.geometry_rows, self.robot.t_min, self.robot.t_max,
+                                           self._jacobian_t, tension, self.outputs["internal"])

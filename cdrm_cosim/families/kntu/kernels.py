@@ -7,17 +7,20 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+
+from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into, solve3
 
 _JIT = dict(cache=True, fastmath=False, error_model="numpy")
 
 
 @njit(**_JIT)
-def jacobian_transpose_into(x, lengths, b, angles, signs_x, signs_y, out):
+def jacobian_transpose_into(x, lengths, b, geometry, out):
     """Jᵀ (3 × 4) into ``out``: S_ix = (x_G − s_x x_A/2 + R_B cos φ_i)/l_i,
     S_iy = (y_G − s_y y_A/2 + R_B sin φ_i)/l_i,
-    S_iz = (R_B(y_G cos φ_i − x_G sin φ_i) + s_x (x_A R_B)/2 sin φ_i − s_y (y_A R_B)/2 cos φ_i)/l_i."""
+    S_iz = (R_B(y_G cos φ_i − x_G sin φ_i) + s_x (x_A R_B)/2 sin φ_i − s_y (y_A R_B)/2 cos φ_i)/l_i;
+    ``geometry`` rows: the attachment angles θ_Bi, the winch signs s_x and s_y (``KntuRobot.geometry_rows``)."""
+    angles, signs_x, signs_y = geometry[0], geometry[1], geometry[2]
     for i in range(4):
         phi = x[2] + angles[i]
         c, s = math.cos(phi), math.sin(phi)
@@ -27,8 +30,9 @@ def jacobian_transpose_into(x, lengths, b, angles, signs_x, signs_y, out):
 
 
 @njit(**_JIT)
-def kinematic_regressor_into(x, lengths, internal, angles, signs_x, signs_y, out):
-    """Y_K(x, L, Q) (3 × 5) of the paper's Eq. 22 into ``out``."""
+def kinematic_regressor_into(x, lengths, internal, geometry, out):
+    """Y_K(x, L, Q) (3 × 5) of the paper's Eq. 22 into ``out`` (``geometry`` as above)."""
+    angles, signs_x, signs_y = geometry[0], geometry[1], geometry[2]
     for r in range(3):
         for k in range(5):
             out[r, k] = 0.0
@@ -46,10 +50,11 @@ def kinematic_regressor_into(x, lengths, internal, angles, signs_x, signs_y, out
 
 
 @njit(**_JIT)
-def adaptive_step(x, xd, x_d, xd_d, xdd_d, gains, gravity, a_hat, dt, out):
+def adaptive_step(x, xd, x_d, xd_d, xdd_d, gains, gravity, a_hat, dt, out, a_used):
     """One step of the paper's Eq. 9-18 (C = 0): x̃ = x − x_d, S = x̃̇ + Λx̃, ẍ_r = ẍ_d − Λx̃̇,
     f = Y_D(ẍ_r) â − K_D S, then â ← â − dt Γ Y_Dᵀ S (Γ = Γ_D⁻¹). ``gains`` rows: Λ, K_D (3
-    each) and Γ (2, in row 2); ``out`` rows: f, S, x̃."""
+    each) and Γ (2, in row 2); ``out`` rows: f, S, x̃; ``a_used`` gets the â of this step's f."""
+    a_used[0], a_used[1] = a_hat[0], a_hat[1]
     for k in range(3):
         error = x[k] - x_d[k]
         rate_error = xd[k] - xd_d[k]
@@ -66,9 +71,28 @@ def adaptive_step(x, xd, x_d, xd_d, xdd_d, gains, gravity, a_hat, dt, out):
 
 
 @njit(**_JIT)
-def pose_rate_into(x, lengths, rates, b, angles, signs_x, signs_y, jacobian_t, out):
+def pose_rate_into(x, lengths, rates, b, geometry, jacobian_t, out):
     """ẋ = J⁺ L̇ = (JᵀJ)⁻¹ Jᵀ L̇ (least squares over the 4 cables) into ``out``; J from the pose,
     the measured lengths and b; ``jacobian_t`` is scratch (3 × 4)."""
-    jacobian_transpose_into(x, lengths, b, angles, signs_x, signs_y, jacobian_t)
-    normal = jacobian_t @ jacobian_t.T
-    out[:] = np.linalg.solve(normal, jacobian_t @ rates)
+    jacobian_transpose_into(x, lengths, b, geometry, jacobian_t)
+    solve3(jacobian_t @ jacobian_t.T, jacobian_t @ rates, out)
+
+
+@njit(**_JIT)
+def kinematic_adaptation_step(sliding, x, lengths, internal, geometry, gamma, dt, regressor, b_hat):
+    """b̂ ← b̂ − dt Γ Y_K(x, L, Q)ᵀ S in place (Eq. 25); ``regressor`` is scratch (3 × 5)."""
+    kinematic_regressor_into(x, lengths, internal, geometry, regressor)
+    for k in range(5):
+        b_hat[k] -= dt * gamma[k] * (regressor[0, k] * sliding[0] + regressor[1, k] * sliding[1]
+                                     + regressor[2, k] * sliding[2])
+
+
+@njit(**_JIT)
+def internal_force_into(wrench, x, lengths, b, geometry, t_min, t_max, structure, tension, internal):
+    """The internal-force block's step in one call: Ĵᵀ from the measured pose and lengths and
+    b̂, then τ = t̄ + Q with −Ĵᵀτ = f (``structure`` scratch, 3 × 4). Returns 0 when feasible."""
+    jacobian_transpose_into(x, lengths, b, geometry, structure)
+    for r in range(3):
+        for c in range(4):
+            structure[r, c] = -structure[r, c]
+    return allocate_one_redundancy_into(structure, wrench, t_min, t_max, tension, internal)

@@ -26,7 +26,7 @@ from cdrm_cosim.blocks.generic._common import broadcast
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.families.kntu import kernels
 from cdrm_cosim.families.kntu.adaptive import check_entries
-from cdrm_cosim.families.kntu.model import KntuRobot, winch_signs
+from cdrm_cosim.families.kntu.model import KntuRobot
 from cdrm_cosim.family import check_model
 from plant_models.datafiles import checked, non_negative
 
@@ -51,7 +51,6 @@ class KntuKinematicAdaptation(PythonBlock):
         robot = self.robot = check_model(self.params.robot, KntuRobot)
         self._gamma = broadcast(self.params.Gamma, 5) * float(self.params.adapt)
         self._regressor = np.empty((3, 5))
-        self._signs = winch_signs()
         return (
             Port("sliding", 3, robot.velocity_unit, "S of the controller"),
             Port("x", 3, robot.position_unit, "measured pose"),
@@ -63,7 +62,7 @@ class KntuKinematicAdaptation(PythonBlock):
         self.outputs["b_hat"][:] = self.robot.kinematic_parameters
 
     def step(self, t: float, dt: float) -> None:
-        inputs, regressor = self.inputs, self._regressor
-        kernels.kinematic_regressor_into(inputs["x"], inputs["cable_length"], inputs["internal"],
-                                         self.robot.attachment_angles, *self._signs, regressor)
-        self.outputs["b_hat"] -= dt * self._gamma * (regressor.T @ inputs["sliding"])
+        inputs = self.inputs
+        kernels.kinematic_adaptation_step(inputs["sliding"], inputs["x"], inputs["cable_length"], inputs["internal"],
+                                          self.robot.geometry_rows, self._gamma, dt, self._regressor,
+                                          self.outputs["b_hat"])

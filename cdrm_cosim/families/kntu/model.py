@@ -25,12 +25,7 @@ from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.families.kntu import kernels
 from plant_models.families.kntu.parameters import WINCH_SIGNS, KntuParameters
 
-def winch_signs() -> tuple[np.ndarray, np.ndarray]:
-    """The sign arrays (s_x, s_y) of the winches A_i = (s_x x_A/2, s_y y_A/2)."""
-    return tuple(np.ascontiguousarray(column) for column in np.array(WINCH_SIGNS).T)
 
-
-_SIGNS = winch_signs()
 
 
 class KntuRobot(CableRobot):
@@ -52,6 +47,8 @@ class KntuRobot(CableRobot):
         self.kinematic_parameters = np.array([g.frame_width, g.frame_height, g.attachment_radius,
                                               g.frame_width * g.attachment_radius,
                                               g.frame_height * g.attachment_radius])
+        #: rows θ_Bi (rad), s_x, s_y of the winches A_i = (s_x x_A/2, s_y y_A/2): the kernels' geometry
+        self.geometry_rows = np.vstack((self.attachment_angles, np.array(WINCH_SIGNS).T))
         #: the dynamic parameters a = (m, I_z) of Y_D (kg, kg·m²)
         self.dynamic_parameters = np.array([params.inertia.mass, params.inertia.inertia_z])
 
@@ -82,7 +79,7 @@ class KntuRobot(CableRobot):
         b = self.kinematic_parameters if kinematic is None else np.ascontiguousarray(kinematic, dtype=float)
         lengths = self.cable_lengths(x) if lengths is None else np.ascontiguousarray(lengths, dtype=float)
         out = np.empty((3, 4))
-        kernels.jacobian_transpose_into(x, lengths, b, self.attachment_angles, *_SIGNS, out)
+        kernels.jacobian_transpose_into(x, lengths, b, self.geometry_rows, out)
         return out
 
     def cable_jacobian(self, x: np.ndarray) -> np.ndarray:
@@ -94,7 +91,7 @@ class KntuRobot(CableRobot):
         lengths, for the internal forces Q (N)."""
         out = np.empty((3, 5))
         kernels.kinematic_regressor_into(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(lengths, dtype=float),
-                                         np.ascontiguousarray(internal, dtype=float), self.attachment_angles, *_SIGNS, out)
+                                         np.ascontiguousarray(internal, dtype=float), self.geometry_rows, out)
         return out
 
     # --- statics and dynamics ---------------------------------------------------------------

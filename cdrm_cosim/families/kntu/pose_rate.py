@@ -19,7 +19,7 @@ import numpy as np
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.families.kntu import kernels
-from cdrm_cosim.families.kntu.model import KntuRobot, winch_signs
+from cdrm_cosim.families.kntu.model import KntuRobot
 from cdrm_cosim.family import check_model
 
 
@@ -38,7 +38,7 @@ class KntuPoseRate(PythonBlock):
 
     def declare_ports(self):
         robot = self.robot = check_model(self.params.robot, KntuRobot)
-        self._scratch, self._signs = np.empty((3, 4)), winch_signs()
+        self._scratch = np.empty((3, 4))
         return (
             Port("x", 3, robot.position_unit, "pose"), Port("cable_length", 4, "m"), Port("cable_velocity", 4, "m/s"),
             Port("b_hat", 5, "m,m,m,m2,m2", "kinematic parameter estimate"),
@@ -47,4 +47,4 @@ class KntuPoseRate(PythonBlock):
     def step(self, t: float, dt: float) -> None:
         inputs = self.inputs
         kernels.pose_rate_into(inputs["x"], inputs["cable_length"], inputs["cable_velocity"], inputs["b_hat"],
-                               self.robot.attachment_angles, *self._signs, self._scratch, self.outputs["xd"])
+                               self.robot.geometry_rows, self._scratch, self.outputs["xd"])
