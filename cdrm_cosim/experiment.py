@@ -138,7 +138,6 @@ class ExperimentFile:
     events: tuple[EventSpec, ...] = ()
     outputs: OutputsSection = field(default_factory=OutputsSection)
     report: ReportSection | None = None
-    variants: dict[str, VariantSection] = field(default_factory=dict)
 
 
 @dataclass
@@ -296,26 +295,27 @@ def apply_variant(table: dict, variant: VariantSection, level: str, path: Path) 
 
         wired["report"] = {**kept(report), "loops": [kept(loop) if isinstance(loop, dict) else loop
                                                       for loop in report.get("loops", [])]}
-    wired.pop("variants", None)
     return wired
 
 
-def select_level(table: dict, spec: ExperimentFile, path: Path, fidelity: str | None) -> tuple[dict, str | None, tuple[str, ...]]:
+def select_level(table: dict, variants: dict[str, VariantSection], path: Path,
+                 fidelity: str | None) -> tuple[dict, str | None, tuple[str, ...]]:
     """The experiment table at the plant fidelity level it runs at — ``fidelity`` (the
     ``--fidelity`` flag) or the level of its plants — wired by that level's variant, the
     level, and the levels the experiment declares (its ``[variants]``, or without any the one
     level of its plants). An undeclared level is a ConfigError naming the declared ones."""
+    table = {key: value for key, value in table.items() if key != "variants"}
     plants = _plant_tables(table)
     if not plants:
         if fidelity is not None:
             raise ConfigError(path, "--fidelity", "the experiment has no robot plant ([plant] or [plants.NAME])")
-        if spec.variants:
+        if variants:
             raise ConfigError(path, "variants", "variants choose a plant fidelity level, but there is no robot plant")
         return table, None, ()
     file_levels = {t.get("fidelity") for _key, t in plants}
-    declared = tuple(spec.variants) if spec.variants else tuple(file_levels) if len(file_levels) == 1 else ()
+    declared = tuple(variants) if variants else tuple(file_levels) if len(file_levels) == 1 else ()
     for key, plant in plants:
-        if spec.variants and plant.get("fidelity") not in spec.variants:
+        if variants and plant.get("fidelity") not in variants:
             raise ConfigError(path, f"{key}.fidelity", f"level {plant.get('fidelity')!r} has no [variants] table "
                                                        f"(declared: {', '.join(declared)})")
     if fidelity is not None and fidelity not in declared:
@@ -329,14 +329,14 @@ def select_level(table: dict, spec: ExperimentFile, path: Path, fidelity: str | 
             for part in reversed(key.split(".")):
                 nested = {part: nested}
             table = deep_merge(table, nested)
-    if spec.variants:
-        variant, like = spec.variants[level], level
-        for _ in spec.variants:
+    if variants:
+        variant, like = variants[level], level
+        for _ in variants:
             if variant.like is None:
                 break
-            if variant.like not in spec.variants:
+            if variant.like not in variants:
                 raise ConfigError(path, f"variants.{like}.like", f"no variant {variant.like!r} (declared: {', '.join(declared)})")
-            base, like = spec.variants[variant.like], variant.like
+            base, like = variants[variant.like], variant.like
             variant = VariantSection(base.like, base.drop + variant.drop, deep_merge(base.blocks, variant.blocks),
                                      base.connections + variant.connections)
         else:
@@ -351,7 +351,15 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
     path = Path(path)
     raw = read_toml_extending(path, lambda name, directory: directory / name)
     table = apply_overrides(raw, list(overrides), path)
-    table, level, levels = select_level(table, from_table(ExperimentFile, table, path), path, fidelity)
+    variants = table.get("variants", {})
+    if not isinstance(variants, dict):
+        raise ConfigError(path, "variants", "must be a table of [variants.LEVEL] tables")
+    for level, variant in variants.items():
+        if not isinstance(variant, dict):
+            raise ConfigError(path, f"variants.{level}", "must be a table")
+    variants = {level: from_table(VariantSection, t, path, f"variants.{level}") for level, t in variants.items()}
+    table, level, levels = select_level(table, variants, path, fidelity)
+    table = apply_overrides(table, list(overrides), path)  # --set wins over the level's variant too
     spec: ExperimentFile = from_table(ExperimentFile, table, path)
     plant_specs = dict(spec.plants)
     if spec.plant is not None:

@@ -198,6 +198,9 @@ blocks.allocator = { type = "tension_allocator", period = 0.001, params = { robo
     assert [label for _b, _p, label in wired.signals] == ["plant"]
     assert wired.table["plant"]["fidelity"] == "ideal-cable" and "variants" not in wired.table
     assert not wired.table["events"]
+    # --set wins over what the level's variant sets
+    changed = load_experiment(path, ['blocks.allocator.params.method="qp"'], fidelity="ideal-cable")
+    assert changed.block("allocator").params.method == "qp"
 
 
 def test_two_named_plants_in_one_experiment(tmp_path):
