@@ -23,6 +23,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from cdrm_cosim.errors import UsageError  # noqa: E402
+from cdrm_cosim.family import family_of, load_model  # noqa: E402
+from plant_models.robot_files import load_robot_file  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -32,8 +34,9 @@ class LoopMetrics:
     run: str
     label: str
     converged_at: float  # s: tension metrics count from here
-    rms_error: float  # rad, all joints, after the transient
-    max_error: float  # rad
+    rms_error: float  # all coordinates (their units), after the transient
+    max_error: float
+    rms_per_coordinate: tuple[float, ...]  # each coordinate's RMS error after the transient
     min_tension: float | None  # N, after θ̂ has converged
     time_below_t_min: float | None  # s, any cable below t_min - 0.5 N, after converging
     infeasible_steps: int | None
@@ -116,6 +119,7 @@ def loop_metrics(run_dir: Path) -> list[LoopMetrics]:
             run=run_dir.name, label=loop["label"], converged_at=converged_at,
             rms_error=float(np.sqrt(np.mean(late**2))) if late.size else float("nan"),
             max_error=float(np.abs(late).max()) if late.size else float("nan"),
+            rms_per_coordinate=tuple(float(v) for v in np.sqrt(np.mean(late**2, axis=0))) if late.size else (),
             min_tension=min_tension, time_below_t_min=time_below, infeasible_steps=infeasible,
             real_time_factor=_loop_real_time_factor(metadata, loop["joint"]),
         ))
@@ -139,8 +143,17 @@ def _loop_real_time_factor(metadata: dict, joint_signal: str) -> float | None:
     return metadata.get("real_time_factor")
 
 
-def _figure_errors(table, report, path: Path) -> None:
+def _coordinate_labels(table, report, metadata) -> list[str]:
+    """``e_j (element) [unit]`` of each coordinate, named and united by the first loop's
+    tracked signal (units from run.json)."""
+    units = metadata.get("units", {})
+    columns = _columns(table, report["loops"][0]["joint"])
+    return [f"e{j + 1} ({c.split('.', 1)[1]}) [{units.get(c) or '-'}]" for j, c in enumerate(columns)]
+
+
+def _figure_errors(table, report, metadata, path: Path) -> None:
     reference = table[_columns(table, report["reference"])].to_numpy()
+    labels = _coordinate_labels(table, report, metadata)
     n = reference.shape[1]
     cols = 2
     rows = (n + 1) // cols
@@ -151,13 +164,13 @@ def _figure_errors(table, report, path: Path) -> None:
             axes[j // cols, j % cols].plot(table["time"], error[:, j], label=loop["label"], linewidth=1.0)
     for j in range(n):
         ax = axes[j // cols, j % cols]
-        ax.set_ylabel(f"e{j + 1} [rad]")
+        ax.set_ylabel(labels[j], fontsize=8)
         ax.grid(True, alpha=0.3)
         ax.axvline(report.get("transient", 1.0), color="grey", linewidth=0.6, linestyle=":")
     axes[0, 0].legend(fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(f"{report['title']}: joint errors e = q − q_d")
+    fig.suptitle(f"{report['title']}: tracking errors e = q − q_d")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -189,6 +202,30 @@ def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Pat
     return True
 
 
+def _robot_sketches(table, report, metadata, stem: Path) -> list[tuple[float, Path]]:
+    """The first loop's robot drawn by its family at the start, middle and end of the run
+    (its plant's robot file, its recorded pose)."""
+    plant_name = report["loops"][0]["joint"].split(".", 1)[0]
+    resolved = metadata.get("resolved_experiment", {})
+    plant = resolved.get("plants", {}).get(plant_name) or (resolved.get("plant") if plant_name == "plant" else None)
+    if not plant:
+        return []
+    robot = plant["robot"]
+    if robot.endswith(".toml") and not Path(robot).is_absolute():
+        robot = str(Path(metadata.get("experiment_file", ".")).parent / robot)
+    model = load_model(robot)
+    draw = family_of(load_robot_file(robot).family).draw
+    poses = table[_columns(table, report["loops"][0]["joint"])].to_numpy()
+    sketches = []
+    for index in (0, len(table) // 2, len(table) - 1):
+        ax = draw(model, poses[index])
+        path = stem.parent / f"{stem.name}_robot_{index}.png"
+        ax.figure.savefig(path, dpi=90, bbox_inches="tight")
+        plt.close(ax.figure)
+        sketches.append((float(table["time"].iloc[index]), path))
+    return sketches
+
+
 def _fmt(value, spec: str) -> str:
     return "–" if value is None else format(value, spec)
 
@@ -218,8 +255,13 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
                         f"model's inverse-dynamics torques by at most **{100 * agreement:.4f} %** (relative norm over "
                         f"the joints, every recorded sample).", ""]
         errors = figure_dir / f"{name}_joint_errors.png"
-        _figure_errors(table, report, errors)
-        section.append(f"![joint errors]({errors.relative_to(out.parent)})")
+        _figure_errors(table, report, metadata, errors)
+        section.append(f"![tracking errors]({errors.relative_to(out.parent)})")
+        labels = _coordinate_labels(table, report, metadata)
+        section += ["", "RMS tracking error per coordinate after the transient:", "",
+                    "| loop | " + " | ".join(labels) + " |", "|---|" + "---:|" * len(labels)]
+        section += [f"| {m.label} | " + " | ".join(f"{v:.3e}" for v in m.rms_per_coordinate) + " |" for m in metrics]
+        section.append("")
         for key, ylabel, title, line in (
             ("tension", "t [N]", "cable tensions", report.get("t_min")),
             ("theta", "θ̂", "parameter estimates θ̂", None),
@@ -228,17 +270,20 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
             figure = figure_dir / f"{name}_{key}.png"
             if _figure_per_loop(table, report, key, ylabel, title, figure, line, convergence_time(table, report)):
                 section.append(f"![{title}]({figure.relative_to(out.parent)})")
+        section += [f"![the robot at t = {t:g} s]({path.relative_to(out.parent)})"
+                    for t, path in _robot_sketches(table, report, metadata, figure_dir / name)]
         section.append("")
         sections.append(section)
     lines += [
         "## Metrics",
         "",
-        "RMS and max joint error over all joints after each run's transient; minimum tension and time with any "
+        "RMS and max tracking error over all coordinates (in their units: rad for joints; each run's section "
+        "has them per coordinate) after each run's transient; minimum tension and time with any "
         "cable below t_min − 0.5 N after the estimate has converged (θ̂ within its band of the final value; the "
         "PID loop of a run is measured from the same time). Real-time factor of each loop: simulated time over "
         "the wall time of its own simulation (the loops of a run share no signal and are stepped separately).",
         "",
-        "| run | loop | RMS error [rad] | max error [rad] | θ̂ converged at [s] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor (loop) |",
+        "| run | loop | RMS error | max error | θ̂ converged at [s] | min tension [N] | time below t_min [s] | infeasible steps | real-time factor (loop) |",
         "|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for m in all_metrics:

@@ -95,10 +95,10 @@ def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dic
         block_name, port_name, label = signal
         port = experiment.block(block_name).output_port(port_name)
         first[signal] = len(header)
-        for element in port.element_names():
+        for element, unit in zip(port.element_names(), port.element_units()):
             column = f"{label}.{element}"
             header.append(column)
-            units[column] = port.unit
+            units[column] = unit
     return header, units, first
 
 

@@ -38,12 +38,17 @@ class Port:
 
     name: str
     size: int = 1
-    unit: str = ""
+    unit: str = ""  #: SI unit, or one per element separated by commas ("m,m,rad")
     description: str = ""
 
     def element_names(self) -> list[str]:
         """Column / FMU-variable names of the elements: ``name`` or ``name[1]..name[n]``."""
         return element_names(self.name, self.size)
+
+    def element_units(self) -> list[str]:
+        """The unit of each element: ``unit``, or one of its comma-separated units each."""
+        units = self.unit.split(",") if "," in self.unit else [self.unit] * self.size
+        return units if len(units) == self.size else [self.unit] * self.size
 
 
 def _buffer_views(ports: tuple[Port, ...]) -> tuple[np.ndarray, dict[str, np.ndarray]]:

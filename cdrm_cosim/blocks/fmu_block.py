@@ -97,6 +97,12 @@ class LogCapture:
         return "\n".join(self.messages)
 
 
+def _port_unit(variables) -> str:
+    """A port's unit: its scalars' common unit, or one per element separated by commas."""
+    units = [v.unit or "" for v in variables]
+    return units[0] if len(set(units)) == 1 else ",".join(units)
+
+
 def _group_ports(variables) -> "OrderedDict[str, list]":
     """Map port name → variables in element order (``x[1]..x[n]`` → port ``x``)."""
     groups: "OrderedDict[str, dict[int, object]]" = OrderedDict()
@@ -142,8 +148,8 @@ class FmuBlock(Block):
         inputs = _group_ports(v for v in real if v.causality == "input")
         outputs = _group_ports(v for v in real if v.causality == "output")
         self.allocate_ports(
-            tuple(Port(n, len(vs), vs[0].unit or "", vs[0].description or "") for n, vs in inputs.items()),
-            tuple(Port(n, len(vs), vs[0].unit or "", vs[0].description or "") for n, vs in outputs.items()),
+            tuple(Port(n, len(vs), _port_unit(vs), vs[0].description or "") for n, vs in inputs.items()),
+            tuple(Port(n, len(vs), _port_unit(vs), vs[0].description or "") for n, vs in outputs.items()),
         )
         # the port buffers are the FMI value arrays: no copies around the FMI calls
         self._in = _References([v.valueReference for vs in inputs.values() for v in vs], self.input_buffer)

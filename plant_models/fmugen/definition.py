@@ -48,6 +48,16 @@ class DefinitionError(ValueError):
     """The plant definition is inconsistent (bad name, causality, size, unit...)."""
 
 
+def element_units(unit: str, size: int, what: str) -> list[str]:
+    """The unit of each element: ``unit`` for all, or a comma-separated list of ``size`` units."""
+    units = [u.strip() for u in unit.split(",")] if "," in unit else [unit.strip()] * size
+    if len(units) != size:
+        raise DefinitionError(f"{what}: {len(units)} units for {size} elements in {unit!r}")
+    for u in units:
+        parse_unit(u)
+    return units
+
+
 def _check_ident(name: str, what: str) -> None:
     if not _C_IDENT.match(name) or name in _C_KEYWORDS:
         raise DefinitionError(
@@ -86,7 +96,8 @@ class Variable:
         variability: ``"fixed"``/``"tunable"`` for parameters,
             ``"continuous"``/``"discrete"`` otherwise.
         unit: SI unit string (``"N"``, ``"m/s"``, ``"N.m"``, ``"kg.m2"``, ``""``
-            for dimensionless).
+            for dimensionless); for an array whose elements differ, one unit per element
+            separated by commas (``"m,m,rad"``).
         start: start value (parameters and inputs); scalar or one value per
             element.  Ignored for outputs and locals, which are calculated.
         description: free text, copied into modelDescription.xml.
@@ -121,7 +132,7 @@ class Variable:
             raise DefinitionError(f"{self.name}: size must be a positive int")
         if self.causality != "output" and self.feedthrough not in (False, (), []):
             raise DefinitionError(f"{self.name}: only outputs can declare feedthrough")
-        parse_unit(self.unit)  # raises on unknown units
+        element_units(self.unit, self.size, self.name)  # raises on unknown units
         object.__setattr__(self, "start", _starts(self.start, self.size, self.name))
         if not isinstance(self.feedthrough, bool):
             object.__setattr__(self, "feedthrough", tuple(self.feedthrough))
@@ -158,7 +169,7 @@ class State:
         _check_ident(self.name, "State")
         if not isinstance(self.size, int) or self.size < 1:
             raise DefinitionError(f"state {self.name}: size must be a positive int")
-        parse_unit(self.unit)
+        element_units(self.unit, self.size, f"state {self.name}")
         object.__setattr__(self, "start", _starts(self.start, self.size, self.name))
 
     @property

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
-from .definition import INTERNAL_STEP_NAME, PlantDefinition, State, Variable
+from .definition import INTERNAL_STEP_NAME, PlantDefinition, State, Variable, element_units
 from .units import BASE_KEYS, parse_unit
 
 GUID_PLACEHOLDER = "@@FMUGEN_GUID@@"
@@ -79,6 +79,7 @@ class Layout:
         self.blocks.append(Block(v.name, kind, off0, v.size))
         has_start = kind in ("p", "u")
         tunable = kind == "u" or (kind == "p" and variability == "tunable")
+        units = element_units(v.unit, v.size, v.name)
         for i, nm in enumerate(v.scalar_names):
             self.scalars.append(
                 Scalar(
@@ -88,7 +89,7 @@ class Layout:
                     offset=off0 + i,
                     causality=causality,
                     variability=variability,
-                    unit=v.unit.strip(),
+                    unit=units[i],
                     start=starts[i] if has_start else None,
                     description=v.description,
                     tunable=tunable,

@@ -61,30 +61,30 @@ def _platform_parameters(params) -> list[Variable]:
         Variable("gravity", "parameter", "tunable", "m/s2", g.gravity, "g, along -y"),
         Variable("mass", "parameter", "tunable", "kg", i.mass, "End-effector mass m"),
         Variable("inertia_z", "parameter", "tunable", "kg.m2", i.inertia_z, "End-effector moment of inertia I_z about its centre"),
-        Variable("x0", "parameter", "fixed", "", [0.0] * ND, "Initial pose (x_G m, y_G m, phi_G rad)", size=ND),
-        Variable("xd0", "parameter", "fixed", "", [0.0] * ND, "Initial velocity (m/s, m/s, rad/s)", size=ND),
+        Variable("x0", "parameter", "fixed", "m,m,rad", [0.0] * ND, "Initial pose (x_G m, y_G m, phi_G rad)", size=ND),
+        Variable("xd0", "parameter", "fixed", "m/s,m/s,rad/s", [0.0] * ND, "Initial velocity (m/s, m/s, rad/s)", size=ND),
     ]
 
 
 def _outputs(tension_feedthrough, wrench_feedthrough) -> list[Variable]:
     return [
-        Variable("pose", "output", "continuous", "", description="End-effector pose (x_G m, y_G m, phi_G rad)", size=ND),
-        Variable("velocity", "output", "continuous", "", description="d(pose)/dt (m/s, m/s, rad/s)", size=ND),
+        Variable("pose", "output", "continuous", "m,m,rad", description="End-effector pose (x_G m, y_G m, phi_G rad)", size=ND),
+        Variable("velocity", "output", "continuous", "m/s,m/s,rad/s", description="d(pose)/dt (m/s, m/s, rad/s)", size=ND),
         Variable("cable_length", "output", "continuous", "m", description="L_i = |B_i - A_i|, winch to attachment",
                  size=NC),
         Variable("cable_velocity", "output", "continuous", "m/s", description="dL_i/dt (positive: paying out)", size=NC),
         Variable("cable_tension", "output", "continuous", "N",
                  description="Tension at the attachment points (load cells), >= 0, exactly 0 when slack", size=NC,
                  feedthrough=tension_feedthrough),
-        Variable("cable_wrench", "output", "continuous", "",
+        Variable("cable_wrench", "output", "continuous", "N,N,N.m",
                  description="Wrench the cables apply to the end-effector about its centre (F_x N, F_y N, M_z N.m)",
                  size=ND, feedthrough=wrench_feedthrough),
     ]
 
 
 def _platform_states() -> list[State]:
-    return [State("platform_pose", ND, "", 0.0, "Pose (x_G, y_G, phi_G)"),
-            State("platform_velocity", ND, "", 0.0, "Velocity (m/s, m/s, rad/s)")]
+    return [State("platform_pose", ND, "m,m,rad", 0.0, "Pose (x_G, y_G, phi_G)"),
+            State("platform_velocity", ND, "m/s,m/s,rad/s", 0.0, "Velocity (m/s, m/s, rad/s)")]
 
 
 def _free_length_state() -> State:
@@ -162,7 +162,7 @@ def _definition(params, kind: str, description: str, variables, states, initiali
 def wrench(params) -> PlantDefinition:
     """Task-space wrench in, no cables (debugging)."""
     variables = _platform_parameters(params) + [
-        Variable("wrench", "input", "continuous", "", 0.0,
+        Variable("wrench", "input", "continuous", "N,N,N.m", 0.0,
                  "Wrench applied to the end-effector about its centre (F_x N, F_y N, M_z N.m)", size=ND),
     ] + _outputs(False, True)
     read = """\
