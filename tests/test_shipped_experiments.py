@@ -27,7 +27,7 @@ def test_shipped_experiment_runs_at_each_declared_level(tmp_path, path, level):
     metadata = json.loads((tmp_path / "run.json").read_text())
     assert metadata["status"] == "complete", metadata["reason"]
     assert metadata["fidelity"] == (level or None)
-    for plant in ([metadata["resolved_experiment"].get("plant")] + list(metadata["resolved_experiment"].get("plants", {}).values())):
-        if plant:
-            assert plant["fidelity"] == level
+    plants = [metadata["resolved_experiment"].get("plant")] + list(metadata["resolved_experiment"].get("plants", {}).values())
+    for plant in filter(None, plants):
+        assert plant["fidelity"] == level or level is None  # without declared levels each plant keeps its own
     assert metadata["rows"] > 1
