@@ -63,13 +63,24 @@ def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, intern
         det = _det3(minor) if n == 3 else np.linalg.det(minor)
         null[j] = -det if j % 2 else det
     null /= np.sqrt(np.sum(null * null))
-    normal = structure @ structure.T
+    normal = np.empty((n, n))
+    for r in range(n):
+        for k in range(n):
+            value = 0.0
+            for i in range(c):
+                value += structure[r, i] * structure[k, i]
+            normal[r, k] = value
+    weights = np.empty(n)
     if n == 3:
-        weights = np.empty(3)
         solve3(normal, force, weights)
     else:
-        weights = np.linalg.solve(normal, force)
-    t0 = structure.T @ weights
+        weights[:] = np.linalg.solve(normal, force)
+    t0 = np.empty(c)
+    for i in range(c):
+        value = 0.0
+        for r in range(n):
+            value += structure[r, i] * weights[r]
+        t0[i] = value
     low, high = -np.inf, np.inf
     for i in range(c):
         if null[i] > 0.0:

@@ -22,7 +22,8 @@ def draw(robot: KntuRobot, pose: np.ndarray, ax=None):
     ax.scatter(winches[:, 0], winches[:, 1], color="0.2", marker="s", s=30, label="winches")
     for i, (a, b) in enumerate(zip(winches, attachments)):
         ax.plot([a[0], b[0]], [a[1], b[1]], color=f"C{i}", linewidth=1, label=f"cable {i + 1}")
-    body = attachments[[0, 1, 3, 2, 0]]
+    around = np.argsort(np.mod(robot.attachment_angles, 2 * np.pi))  # the body's outline, counter-clockwise
+    body = attachments[np.append(around, around[0])]
     ax.fill(body[:, 0], body[:, 1], color="0.8", edgecolor="0.2", label="end-effector")
     ax.plot(*pose[:2], "k+", label="centre")
     ax.set_aspect("equal")

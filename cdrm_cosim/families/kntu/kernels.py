@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into, solve3
@@ -75,7 +76,18 @@ def pose_rate_into(x, lengths, rates, b, geometry, jacobian_t, out):
     """ẋ = J⁺ L̇ = (JᵀJ)⁻¹ Jᵀ L̇ (least squares over the 4 cables) into ``out``; J from the pose,
     the measured lengths and b; ``jacobian_t`` is scratch (3 × 4)."""
     jacobian_transpose_into(x, lengths, b, geometry, jacobian_t)
-    solve3(jacobian_t @ jacobian_t.T, jacobian_t @ rates, out)
+    normal = np.empty((3, 3))
+    projected = np.empty(3)
+    for r in range(3):
+        projected[r] = 0.0
+        for i in range(4):
+            projected[r] += jacobian_t[r, i] * rates[i]
+        for c in range(3):
+            value = 0.0
+            for i in range(4):
+                value += jacobian_t[r, i] * jacobian_t[c, i]
+            normal[r, c] = value
+    solve3(normal, projected, out)
 
 
 @njit(**_JIT)
