@@ -1,4 +1,4 @@
-"""CDRM plant FMUs (plant_models.cdrm_plant): validity, a second importer, energy, and the
+"""CDRM plant FMUs (plant_models.families.cdrm): validity, a second importer, energy, and the
 plant's independent physics held against the controller-side model."""
 
 from __future__ import annotations
@@ -14,12 +14,12 @@ import pinocchio as pin
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from cdrm_cosim.families.cdrm import model as cdrm
 from cdrm_cosim.families.cdrm.pinocchio_model import build_model
 from plant_models.export import ensure_fmu, export_fmus
+from fmu_slave import Slave, vec
 
 KINDS = ["joint_torque", "ideal_cable", "motor_cable", "split_drive", "split_arm"]
 
@@ -63,49 +63,6 @@ def held_inputs(robot, kind: str) -> dict[str, float]:
     return {"gravity[3]": 0.0, **vec("cable_payout", [-1e-5 * (i % 3) for i in range(c)])}
 
 
-def vec(name: str, values) -> dict[str, float]:
-    return {f"{name}[{i + 1}]": float(v) for i, v in enumerate(values)}
-
-
-class Slave:
-    """An initialised fmpy FMU2Slave with name-based access to array variables."""
-
-    def __init__(self, path: Path, start: dict[str, float] | None = None):
-        md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
-        unzip = path.parent / (path.stem + "_unzipped")
-        if not unzip.exists():
-            with zipfile.ZipFile(path) as zf:
-                zf.extractall(unzip)
-        self.s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
-                           instanceName="test")
-        self.s.instantiate()
-        self.s.setupExperiment(startTime=0.0)
-        self.s.enterInitializationMode()
-        for k, v in (start or {}).items():
-            self.s.setReal([self.vr[k]], [float(v)])
-        self.s.exitInitializationMode()
-        self.t = 0.0
-
-    def get(self, name: str, n: int) -> np.ndarray:
-        return np.array(self.s.getReal([self.vr[f"{name}[{i + 1}]"] for i in range(n)]))
-
-    def set(self, values: dict[str, float]) -> None:
-        for k, v in values.items():
-            self.s.setReal([self.vr[k]], [float(v)])
-
-    def step(self, n: int = 1, h: float = 1e-3) -> None:
-        for _ in range(n):
-            self.s.doStep(self.t, h)
-            self.t += h
-
-    def close(self) -> None:
-        try:
-            self.s.terminate()
-        except FMICallException:
-            pass
-        self.s.freeInstance()
 
 
 # --------------------------------------------------------------------------- validity, importers

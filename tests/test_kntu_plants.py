@@ -7,20 +7,19 @@ against the monolithic winch FMU."""
 from __future__ import annotations
 
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
 from plant_models.cable.split_drive import SPLIT_COUPLINGS
 from plant_models.export import export_fmus
 from plant_models.family import plant_families
 from plant_models.robot_files import load_robot_file
+from fmu_slave import Slave, vec
 
 ROBOT = "kntu_true"
 KINDS = ["wrench", "ideal_cable", "winch", "split_drive", "split_platform"]
@@ -89,47 +88,6 @@ def geo(params) -> Geometry:
     return Geometry(params)
 
 
-def vec(name: str, values) -> dict[str, float]:
-    return {f"{name}[{i + 1}]": float(v) for i, v in enumerate(values)}
-
-
-class Slave:
-    """An initialised fmpy FMU2Slave with name-based access to array variables."""
-
-    def __init__(self, path: Path, start: dict[str, float] | None = None):
-        md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        unzip = path.parent / (path.stem + "_unzipped")
-        if not unzip.exists():
-            with zipfile.ZipFile(path) as zf:
-                zf.extractall(unzip)
-        self.s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
-                           instanceName="test")
-        self.s.instantiate()
-        self.s.setupExperiment(startTime=0.0)
-        self.s.enterInitializationMode()
-        self.set(start or {})
-        self.s.exitInitializationMode()
-        self.t = 0.0
-
-    def get(self, name: str, n: int) -> np.ndarray:
-        return np.array(self.s.getReal([self.vr[f"{name}[{i + 1}]"] for i in range(n)]))
-
-    def set(self, values: dict[str, float]) -> None:
-        for k, v in values.items():
-            self.s.setReal([self.vr[k]], [float(v)])
-
-    def step(self, n: int = 1, h: float = 1e-3) -> None:
-        for _ in range(n):
-            self.s.doStep(self.t, h)
-            self.t += h
-
-    def close(self) -> None:
-        try:
-            self.s.terminate()
-        except FMICallException:
-            pass
-        self.s.freeInstance()
 
 
 # --------------------------------------------------------------------------- family and validity

@@ -11,7 +11,6 @@ every step, the arm in its working range, hole friction slipping and sticking)."
 from __future__ import annotations
 
 import argparse
-import ctypes
 import gc
 import tempfile
 import time

@@ -13,7 +13,6 @@ Output names are the same at every level: ``q``, ``qd``, ``qdd``, ``cable_length
 
 from __future__ import annotations
 
-import re
 import textwrap
 
 from plant_models.cable.fmu_parts import (
