@@ -97,6 +97,9 @@ class TensionAllocator(PythonBlock):
         for array in self.outputs.values():
             array[:] = 0.0
         self.outputs["tension"][:] = self.robot.t_min
+        self._tension = self.outputs["tension"]
+        self._hold = self.params.policy == "hold"
+        self._flagged = False  #: the infeasible / failed_cable outputs are set (cleared at the next feasible step)
 
     def _allocate_step(self, tension: np.ndarray) -> int:
         """This step's allocation into ``tension``: 0 when feasible (a subclass with other
@@ -105,14 +108,15 @@ class TensionAllocator(PythonBlock):
         return self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension)
 
     def step(self, t: float, dt: float) -> None:
-        outputs = self.outputs
-        tension = outputs["tension"]
+        tension = self._tension
         if self._allocate_step(tension) == 0:
-            if self.params.policy == "hold":
+            if self._hold:
                 self._last_feasible[:] = tension
             self._have_feasible = True
-            outputs["infeasible"][0] = 0.0
-            outputs["failed_cable"][0] = 0.0
+            if self._flagged:
+                self.outputs["infeasible"][0] = 0.0
+                self.outputs["failed_cable"][0] = 0.0
+                self._flagged = False
             return
         self._infeasible(tension)
 
@@ -120,6 +124,7 @@ class TensionAllocator(PythonBlock):
         """``tension`` holds the method's raw result; flag it and apply the policy."""
         robot, outputs = self.robot, self.outputs
         self.count += 1
+        self._flagged = True
         outputs["infeasible"][0] = 1.0
         outputs["infeasible_count"][0] = self.count
         violation = np.maximum(robot.t_min - tension, tension - robot.t_max)

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.generic.transfer_function import METHODS, discretise
@@ -66,12 +67,32 @@ class TensionLoop(PythonBlock):
         p, inputs = self.params, self.inputs
         if self._dt != dt:
             time_constant = p.lag_time
-            self._a, self._b, self._c, self._d, self.discrete = discretise(
+            a, b, c, d, self.discrete = discretise(
                 (p.gain * time_constant, p.gain), (p.lag_ratio * time_constant, 1.0), dt, p.method)
-            self._state = np.zeros((self.robot.n_cables, self._a.shape[0]))
+            self._realisation = (np.ascontiguousarray(a), np.ascontiguousarray(b), np.ascontiguousarray(c), d)
+            self._state = np.zeros((self.robot.n_cables, a.shape[0]))
             self._dt = dt
-        error = inputs["tension_desired"] - inputs["tension_measured"]
-        lag = self._state @ self._c + self._d * error
-        self._state[:] = self._state @ self._a.T + np.outer(error, self._b)
-        torque = self._k_t * inputs["tension_desired"] + lag - p.damping * inputs["motor_velocity"]
-        np.clip(torque, -self._limit, self._limit, out=self.outputs["motor_torque"])
+        _tension_loop_step(inputs["tension_desired"], inputs["tension_measured"], inputs["motor_velocity"],
+                           *self._realisation, self._state, self._k_t, p.damping, self._limit,
+                           self.outputs["motor_torque"])
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _tension_loop_step(desired, measured, velocity, a, b, c, d, state, k_t, damping, limit, torque):
+    """τ_m = sat(k_t t_d + C(z) e − K_v θ̇_m) per cable, the lag's state advanced by e (one call)."""
+    n = a.shape[0]
+    scratch = np.empty(n)
+    for i in range(desired.shape[0]):
+        error = desired[i] - measured[i]
+        lag = d * error
+        for k in range(n):
+            lag += c[k] * state[i, k]
+        for k in range(n):
+            value = b[k] * error
+            for j in range(n):
+                value += a[k, j] * state[i, j]
+            scratch[k] = value
+        for k in range(n):
+            state[i, k] = scratch[k]
+        u = k_t * desired[i] + lag - damping * velocity[i]
+        torque[i] = limit if u > limit else (-limit if u < -limit else u)

@@ -79,6 +79,9 @@ class KntuAdaptiveController(PythonBlock):
 
     def initialize(self, t0: float) -> None:
         self._rows = self.output_buffer[:9].reshape(3, 3)  #: wrench, sliding, pose_error
+        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
+        self._inputs = tuple(inputs[name] for name in ("x", "xd", "x_desired", "xd_desired", "xdd_desired"))
+        self._a_used = self.outputs["a_hat"]
         self._gravity = self.robot.params.geometry.gravity
         self._a_hat[:] = self._a0
         for array in self.outputs.values():
@@ -86,6 +89,4 @@ class KntuAdaptiveController(PythonBlock):
         self.outputs["a_hat"][:] = self._a0
 
     def step(self, t: float, dt: float) -> None:
-        inputs = self.inputs
-        kernels.adaptive_step(inputs["x"], inputs["xd"], inputs["x_desired"], inputs["xd_desired"], inputs["xdd_desired"],
-                              self._gains, self._gravity, self._a_hat, dt, self._rows, self.outputs["a_hat"])
+        kernels.adaptive_step(*self._inputs, self._gains, self._gravity, self._a_hat, dt, self._rows, self._a_used)

@@ -55,8 +55,11 @@ class KntuInternalForce(TensionAllocator):
             Port("b_hat", 5, "m,m,m,m2,m2", "kinematic parameter estimate (x_A, y_A, R_B, x_A R_B, y_A R_B)"),
         ), self.output_ports_of(robot) + (Port("internal", 4, "N", "internal forces Q in the null space of Ĵᵀ"),)
 
+    def initialize(self, t0: float) -> None:
+        super().initialize(t0)
+        inputs, robot = self.inputs, self.robot  # final here: the orchestrator has aliased the connected inputs
+        self._arguments = (inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"], robot.geometry_rows,
+                           robot.t_min, robot.t_max, self._jacobian_t, self.outputs["tension"], self.outputs["internal"])
+
     def _allocate_step(self, tension: np.ndarray) -> int:
-        inputs = self.inputs
-        return kernels.internal_force_into(inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"],
-                                           self.robot.geometry_rows, self.robot.t_min, self.robot.t_max,
-                                           self._jacobian_t, tension, self.outputs["internal"])
+        return kernels.internal_force_into(*self._arguments)

@@ -60,9 +60,9 @@ class KntuKinematicAdaptation(PythonBlock):
 
     def initialize(self, t0: float) -> None:
         self.outputs["b_hat"][:] = self.robot.kinematic_parameters
+        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
+        self._inputs = (inputs["sliding"], inputs["x"], inputs["cable_length"], inputs["internal"], self.robot.geometry_rows,
+                        self._gamma)
 
     def step(self, t: float, dt: float) -> None:
-        inputs = self.inputs
-        kernels.kinematic_adaptation_step(inputs["sliding"], inputs["x"], inputs["cable_length"], inputs["internal"],
-                                          self.robot.geometry_rows, self._gamma, dt, self._regressor,
-                                          self.outputs["b_hat"])
+        kernels.kinematic_adaptation_step(*self._inputs, dt, self._regressor, self.outputs["b_hat"])

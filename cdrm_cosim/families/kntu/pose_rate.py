@@ -44,7 +44,11 @@ class KntuPoseRate(PythonBlock):
             Port("b_hat", 5, "m,m,m,m2,m2", "kinematic parameter estimate"),
         ), (Port("xd", 3, robot.velocity_unit, "velocity J⁺L̇"),)
 
+    def initialize(self, t0: float) -> None:
+        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
+        self._arguments = (inputs["x"], inputs["cable_length"], inputs["cable_velocity"], inputs["b_hat"],
+                           self.robot.geometry_rows, self._scratch, self.outputs["xd"])
+        self.outputs["xd"][:] = 0.0
+
     def step(self, t: float, dt: float) -> None:
-        inputs = self.inputs
-        kernels.pose_rate_into(inputs["x"], inputs["cable_length"], inputs["cable_velocity"], inputs["b_hat"],
-                               self.robot.geometry_rows, self._scratch, self.outputs["xd"])
+        kernels.pose_rate_into(*self._arguments)
