@@ -38,7 +38,7 @@ class KntuRobot(CableRobot):
 
     def __init__(self, params: KntuParameters, source: Path | None = None):
         super().__init__(params, source)
-        self.n_dof, self.n_cables = 3, 4
+        self.n_dof, self.n_cables = params.n_dof, params.n_cables
         self.dof_names = ["x_G", "y_G", "phi_G"]
         self.cable_names = [f"cable{i}" for i in range(1, 5)]
         g = params.geometry

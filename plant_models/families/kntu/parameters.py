@@ -62,7 +62,7 @@ class KntuParameters:
     drive: Drive
     cable: ElasticCable
 
-    n_dof = 3
+    n_dof = 3  #: (x_G, y_G, φ_G)
     n_cables = 4
 
     def winch_positions(self) -> tuple[tuple[float, float], ...]:
