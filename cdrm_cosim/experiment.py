@@ -99,6 +99,8 @@ class ReportLoop:
     motor_torque: str | None = None
     theta: str | None = None
     infeasible: str | None = None
+    #: further parameter estimates drawn beside θ̂ (e.g. the KNTU's kinematic b̂)
+    estimates: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -290,8 +292,9 @@ def apply_variant(table: dict, variant: VariantSection, level: str, path: Path) 
     if isinstance(report, dict):
         def kept(entry: dict) -> dict:
             """The entry without the signals of dropped blocks (labels and the reference stay)."""
-            return {k: v for k, v in entry.items() if k in ("label", "reference", "title")
-                    or not isinstance(v, str) or _named_block(v) not in dropped}
+            return {k: [x for x in v if not isinstance(x, str) or _named_block(x) not in dropped]
+                    if isinstance(v, list) else v for k, v in entry.items()
+                    if k in ("label", "reference", "title") or not isinstance(v, str) or _named_block(v) not in dropped}
 
         wired["report"] = {**kept(report), "loops": [kept(loop) if isinstance(loop, dict) else loop
                                                       for loop in report.get("loops", [])]}
@@ -449,7 +452,8 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
             (f"report.loops[{i}].{name}", getattr(loop, name))
             for i, loop in enumerate(spec.report.loops)
             for name in ("joint", "tension", "motor_torque", "theta", "infeasible")
-        ]
+        ] + [(f"report.loops[{i}].estimates[{j}]", signal)
+             for i, loop in enumerate(spec.report.loops) for j, signal in enumerate(loop.estimates)]
         for key, signal in wanted:
             if signal is not None and signal not in recorded:
                 raise ConfigError(path, key, f"{signal!r} is not a recorded output (add it to [outputs] signals)")

@@ -183,8 +183,9 @@ def _figure_per_loop(table, report, key: str, ylabel: str, title: str, path: Pat
         return False
     fig, axes = plt.subplots(len(loops), 1, figsize=(10, 2.8 * len(loops)), sharex=True, squeeze=False)
     for ax, loop in zip(axes[:, 0], loops):
-        for column in _columns(table, loop[key]):
-            ax.plot(table["time"], table[column], linewidth=0.8)
+        signals = loop[key] if isinstance(loop[key], list) else [loop[key]]
+        for column in (c for signal in signals for c in _columns(table, signal)):
+            ax.plot(table["time"], table[column], linewidth=0.8, label=column if len(signals) > 1 else None)
         if converged_at:
             ax.axvline(converged_at, color="grey", linewidth=0.8, linestyle=":", label=f"θ̂ converged ({converged_at:.2f} s)")
         if line is not None:
@@ -265,6 +266,7 @@ def write_report(run_dirs: list[Path], out: Path) -> Path:
         for key, ylabel, title, line in (
             ("tension", "t [N]", "cable tensions", report.get("t_min")),
             ("theta", "θ̂", "parameter estimates θ̂", None),
+            ("estimates", "estimate", "further parameter estimates", None),
             ("motor_torque", "τ_m [N·m]", "motor torques", None),
         ):
             figure = figure_dir / f"{name}_{key}.png"
