@@ -8,6 +8,7 @@ tensions). :data:`SPLIT_COUPLINGS` are the signals that cross between the two.
 
 from __future__ import annotations
 
+from plant_models.family import fmu_model_name
 from plant_models.fmugen import PlantDefinition, State, Variable
 
 from .fmu_parts import CABLE_C, CHECK_DRIVE_C, drive_parameters, motor_output_variables, motor_torque_variable
@@ -73,3 +74,11 @@ def split_drive(name: str, robot_label: str, n_cables: int, drive: Drive, intern
         stop_time=1.0,
         author="cdrm-cosim plant_models.cable",
     )
+
+
+def split_pair(robot_name: str, label: str, n_cables: int, drive: Drive, internal_step: float,
+               arm: PlantDefinition) -> dict[str, PlantDefinition]:
+    """A ``split`` level's FMUs by role: the shared drive (``ROBOT_split_drive``), then the
+    family's ``arm`` — the roles :data:`SPLIT_COUPLINGS` names."""
+    return {"drive": split_drive(fmu_model_name(robot_name, "split-drive"), label, n_cables, drive, internal_step),
+            "arm": arm}

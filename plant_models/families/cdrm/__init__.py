@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from plant_models.cable.split_drive import SPLIT_COUPLINGS, split_drive
-from plant_models.family import PlantFamily, PlantLevel, fmu_model_name
+from plant_models.cable.split_drive import SPLIT_COUPLINGS, split_pair
+from plant_models.family import PlantFamily, PlantLevel
 
 from . import definitions
 from .parameters import parameters_from_table
@@ -22,9 +22,7 @@ from .parameters import parameters_from_table
 
 def _split(params) -> dict:
     name = params.robot.name
-    drive = split_drive(fmu_model_name(name, "split-drive"), f"{name} CDRM", 3 * params.robot.n_joints, params.drive,
-                        definitions.INTERNAL_STEP["split-drive"])
-    return {"drive": drive, "arm": definitions.split_arm(params)}
+    return split_pair(name, f"{name} CDRM", 3 * params.robot.n_joints, params.drive, definitions.INTERNAL_STEP["split-drive"], definitions.split_arm(params))
 
 
 FAMILY = PlantFamily(

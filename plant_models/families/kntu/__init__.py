@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from plant_models.cable.split_drive import SPLIT_COUPLINGS, split_drive
-from plant_models.family import PlantFamily, PlantLevel, fmu_model_name
+from plant_models.cable.split_drive import SPLIT_COUPLINGS, split_pair
+from plant_models.family import PlantFamily, PlantLevel
 
 from . import definitions
 from .parameters import parameters_from_table
@@ -23,9 +23,7 @@ from .parameters import parameters_from_table
 
 def _split(params) -> dict:
     name = params.robot.name
-    drive = split_drive(fmu_model_name(name, "split-drive"), f"{name} KNTU planar", params.n_cables, params.drive,
-                        definitions.INTERNAL_STEP["split-drive"])
-    return {"drive": drive, "arm": definitions.split_platform(params)}
+    return split_pair(name, f"{name} KNTU planar", params.n_cables, params.drive, definitions.INTERNAL_STEP["split-drive"], definitions.split_platform(params))
 
 
 FAMILY = PlantFamily(
