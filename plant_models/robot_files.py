@@ -18,6 +18,16 @@ from plant_models.family import PlantFamily, plant_families
 
 
 @dataclass(frozen=True)
+class RobotSection:
+    """The ``[robot]`` table of a robot file with no size of its own: its name, its family
+    (``model``) and a description (families with sizes, such as the CDRM's, extend it)."""
+
+    name: str
+    model: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
 class RobotFile:
     """A loaded robot file: its path, its family and its typed parameters."""
 

@@ -20,13 +20,7 @@ from plant_models.cable.parameters import Tension
 from plant_models.datafiles import checked, from_table, length, non_negative, positive
 from plant_models.family import PlantFamily, PlantLevel, fmu_model_name
 from plant_models.fmugen import PlantDefinition, State, Variable
-
-
-@dataclass(frozen=True)
-class RobotSection:
-    name: str
-    model: str
-    description: str = ""
+from plant_models.robot_files import RobotSection
 
 
 @dataclass(frozen=True)

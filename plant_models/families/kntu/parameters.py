@@ -17,18 +17,10 @@ from pathlib import Path
 
 from plant_models.cable.parameters import Drive, ElasticCable, Tension
 from plant_models.datafiles import ConfigError, checked, from_table, length, non_negative, positive
+from plant_models.robot_files import RobotSection
 
 #: signs (s_x, s_y) of winch i's vertex: A_i = (s_x x_A/2, s_y y_A/2)
 WINCH_SIGNS = ((-1.0, 1.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0))
-
-
-@dataclass(frozen=True)
-class RobotSection:
-    """Identity: ``model = "kntu_planar"``."""
-
-    name: str
-    model: str
-    description: str = ""
 
 
 @dataclass(frozen=True)
