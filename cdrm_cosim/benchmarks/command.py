@@ -59,6 +59,7 @@ def drive(timings: str, mode: str, *argv: str) -> None:
     blocks.registered_block_types = _timed(record, "block_types", blocks.registered_block_types)
     import cdrm_cosim.background as background
     import cdrm_cosim.commands.run as run_command
+    import cdrm_cosim.report as report_module  # the command imports it before its runs, too
     from cdrm_cosim import cli
 
     record["imported"] = time.time()
@@ -86,8 +87,8 @@ def drive(timings: str, mode: str, *argv: str) -> None:
             in_report.clear()
 
     background.Background.wait = wait
-    report_function = run_command.write_report
-    run_command.write_report = _timed(record, "report", write_report)
+    report_function = report_module.write_report
+    report_module.write_report = _timed(record, "report", write_report)
     run_command.run_experiment = _timed(record, "runs", run_command.run_experiment)
     record["exit_code"] = cli.main(list(argv))
     record["left"] = time.time()

@@ -21,10 +21,8 @@ from pathlib import Path
 from cdrm_cosim.background import Background
 from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.figures import plot_run
 from cdrm_cosim.limits import resolve_limits
 from cdrm_cosim.parallel_parts import parse_jobs
-from cdrm_cosim.report import check_report_target, write_report
 from cdrm_cosim.runner import check_columns, prepare_run_directory, remove_files, run_directory, run_experiment
 
 NAME = "run"
@@ -83,7 +81,16 @@ def run(args: argparse.Namespace) -> int:
         return _run(args, jobs, figures)
 
 
+def plot_run(out_dir: Path) -> list[Path]:
+    """A run's figures (:func:`cdrm_cosim.figures.plot_run`)."""
+    from cdrm_cosim.figures import plot_run as plot
+
+    return plot(out_dir)
+
+
 def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int:
+    if args.report or not args.no_figures:  # matplotlib and pandas (~0.6 s) only for a command that draws,
+        import cdrm_cosim.report  # noqa: F401 - and before the runs, not between them
     experiments = load_from_arguments(args)
     several = len(experiments) > 1
     plan, seen = [], {}
@@ -99,6 +106,8 @@ def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int
         seen[key] = experiment.path
         plan.append((experiment, out_dir, prepare_run_directory(experiment, out_dir, not args.no_figures, args.force)))
     if args.report:
+        from cdrm_cosim.report import check_report_target
+
         check_report_target(args.report, "--report")
     exit_code, run_dirs = 0, []
     for experiment, out_dir, previous in plan:
@@ -115,8 +124,12 @@ def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int
         exit_code = max(exit_code, outcome.exit_code)
         if outcome.status == "interrupted":
             return outcome.exit_code
+    report = None
     try:
-        report = write_report(run_dirs, args.report, parallel=True) if args.report else None
+        if args.report:
+            from cdrm_cosim.report import write_report
+
+            report = write_report(run_dirs, args.report, parallel=True)
     except Exception:
         _wait_for(figures)  # the runs' figures are finished (and their errors said) before the report's error
         raise
