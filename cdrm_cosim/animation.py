@@ -31,6 +31,7 @@ plain (no colours, no ghost).
 from __future__ import annotations
 
 import inspect
+import io
 import json
 import math
 import os
@@ -42,7 +43,7 @@ import numpy as np
 
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import family_of, load_model
-from cdrm_cosim.results import check_file_target
+from cdrm_cosim.results import check_file_target, write_atomic
 from plant_models.robot_files import load_robot_file
 
 #: frames per second of an animation unless told
@@ -527,8 +528,9 @@ def pose_strip(run_dir: Path | str, plant: str | None = None, times: Sequence[fl
     sketch = Sketcher(motion, panels=len(rows), dpi=dpi, rows_for_limits=rows)
     for panel, row in enumerate(rows):
         sketch.draw(row, panel, title=f"t = {motion.time[row]:.2f} s")
-    with open(out, "wb") as file:  # through our own file: matplotlib does not report a failed close
-        save_tight(sketch.figure, file)
+    encoded = io.BytesIO()
+    save_tight(sketch.figure, encoded)
+    write_atomic(out, encoded.getvalue())  # no partial PNG if killed; a failed write is an OSError
     return out
 
 

@@ -21,6 +21,7 @@ inverse-dynamics`` share:
 
 from __future__ import annotations
 
+import io
 import json
 import re
 from functools import lru_cache
@@ -36,7 +37,7 @@ from matplotlib.figure import Figure  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from cdrm_cosim.results import inside  # noqa: E402
+from cdrm_cosim.results import inside, write_atomic  # noqa: E402
 
 #: lines of one panel drawn with one legend entry each at most; beyond, a legend per group
 MAX_LEGEND_ENTRIES = 16
@@ -62,8 +63,12 @@ def new_figure(width: float, height: float) -> Figure:
 
 def save(fig, path: Path) -> None:
     """``fig`` as a PNG at :data:`DPI`, compressed fast (zlib level 1: the same pixels as the
-    default level 6; the block figures of a flagship run 8 % larger in all, 5-10 % less drawing time)."""
-    fig.savefig(path, dpi=DPI, metadata=PNG_METADATA, pil_kwargs={"compress_level": 1})
+    default level 6; the block figures of a flagship run 8 % larger in all, 5-10 % less drawing
+    time). Encoded in memory, then written by :func:`~cdrm_cosim.results.write_atomic`: a
+    drawing process killed midway (Ctrl-C) leaves no partial PNG under ``path``."""
+    encoded = io.BytesIO()
+    fig.savefig(encoded, format="png", dpi=DPI, metadata=PNG_METADATA, pil_kwargs={"compress_level": 1})
+    write_atomic(path, encoded.getvalue())
     if plt.fignum_exists(fig.number if hasattr(fig, "number") else -1):
         plt.close(fig)
 

@@ -36,7 +36,7 @@ import pandas as pd
 from cdrm_cosim import figures as F
 from cdrm_cosim.animation import pose_strip
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.results import check_file_target, inside, strict_json
+from cdrm_cosim.results import check_file_target, inside, strict_json, write_atomic
 
 
 @dataclass(frozen=True)
@@ -700,9 +700,9 @@ def write_report(run_dirs: list[Path], out: Path, parallel: bool = False) -> Pat
     try:
         figure_dir.mkdir(parents=True, exist_ok=True)
         text = _report_text(loaded, figure_dir, out, written, parallel)
-        out.write_text(text)
-        (out.parent / (out.stem + "_metrics.json")).write_text(
-            strict_json([m.__dict__ for _d, _r, metrics, _a in loaded for m in metrics]) + "\n")
+        write_atomic(out, text)
+        write_atomic(out.parent / (out.stem + "_metrics.json"),
+                     strict_json([m.__dict__ for _d, _r, metrics, _a in loaded for m in metrics]) + "\n")
     except BaseException:
         for path in written:
             if path.is_file() or path.is_symlink():

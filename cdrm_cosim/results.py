@@ -5,6 +5,7 @@ it (:func:`inside`)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -81,7 +82,7 @@ def check_file_target(path: Path, flag: str) -> None:
     """``path`` can be written as a regular file (it is one or does not exist yet, and its
     directory can be used)."""
     path = Path(path)
-    if path.exists() and not path.is_file():
+    if path.is_symlink() or (path.exists() and not path.is_file()):
         raise OutputError(f"{flag}: {path} is {'a directory' if path.is_dir() else _describe(path)}, not a regular file")
     check_directory(path.parent if str(path.parent) else Path("."), flag)
 
@@ -140,15 +141,30 @@ def strict_json(data: Any, indent: int | None = 2) -> str:
     return json.dumps(cleaned, indent=indent, allow_nan=False, default=str)
 
 
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write ``data`` as strict JSON (:func:`strict_json`) beside ``path`` and rename it over
-    ``path``: a reader never sees a half-written file."""
+def write_atomic(path: Path, content: bytes | str) -> None:
+    """Write ``content`` beside ``path`` (``NAME.tmp``) and rename it over ``path``: a reader
+    never sees a half-written file, and a process killed while writing leaves none under
+    ``path`` (text: UTF-8). A ``path`` that is a symbolic link, or exists and is no regular
+    file (a device, a pipe), is written through, never replaced."""
     path = Path(path)
+    data = content.encode("utf-8") if isinstance(content, str) else content
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        path.write_bytes(data)
+        return
     temporary = path.with_name(path.name + ".tmp")
-    with open(temporary, "w", encoding="utf-8") as file:
-        file.write(strict_json(data) + "\n")
-        file.flush()
-    os.replace(temporary, path)
+    try:
+        with open(temporary, "wb") as file:
+            file.write(data)
+        os.replace(temporary, path)
+    except OSError as err:  # named after the file asked for (a full disk, a read-only folder)
+        with contextlib.suppress(OSError):
+            temporary.unlink()
+        raise OSError(err.errno, err.strerror, str(path)) from None
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    """``data`` as strict JSON (:func:`strict_json`) written by :func:`write_atomic`."""
+    write_atomic(path, strict_json(data) + "\n")
 
 
 def csv_line(fields: Sequence[str]) -> str:

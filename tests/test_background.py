@@ -73,6 +73,31 @@ def test_a_drawing_process_that_dies_is_an_error():
     assert outcome.exit_code == 1 and "killed by signal 9" in outcome.error
 
 
+def _killed_while_writing(path: Path) -> None:
+    """Save a figure whose PNG encoder writes the first bytes, then the process is killed."""
+    from PIL import Image
+
+    from cdrm_cosim import figures
+
+    def partly(_image, file, _filename):
+        file.write(b"\x89PNG\r\n\x1a\n")
+        file.flush()
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    Image.SAVE["PNG"] = partly  # in this forked process only
+    fig = figures.new_figure(2.0, 1.0)
+    fig.add_subplot().plot([0.0, 1.0], [0.0, 1.0])
+    figures.save(fig, path)
+
+
+def test_a_drawing_process_killed_while_writing_a_png_leaves_no_png(tmp_path):
+    with Background() as jobs:  # Ctrl-C ends the drawing processes the same way (SIG_DFL)
+        jobs.submit("plant", _killed_while_writing, tmp_path / "plant.png")
+        (outcome,) = jobs.wait()
+    assert "killed by signal 9" in outcome.error
+    assert list(tmp_path.iterdir()) == []  # neither a partial plant.png nor a temporary file
+
+
 def test_leaving_early_ends_the_children_still_drawing():
     with pytest.raises(KeyboardInterrupt):
         with Background() as jobs:

@@ -19,7 +19,7 @@ import pytest
 from cdrm_cosim import cli
 from cdrm_cosim.commands.list_ import first_sentence, wrapped
 from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.results import strict_json, write_json_atomic
+from cdrm_cosim.results import strict_json, write_atomic, write_json_atomic
 from cdrm_cosim.runner import progress_bar, provenance, run_experiment, toolchain_revision
 from cdrm_cosim.stepping import CHUNK_NS
 from plant_models.datafiles import ConfigError
@@ -242,3 +242,27 @@ def test_list_blocks_prints_whole_sentences_wrapped(capsys, monkeypatch):
     assert joined["saturation"].endswith("element-wise (feed-through).")
     assert all(e.rstrip().endswith((".", ":", ")")) for e in joined.values()), joined
     assert wrapped("x " * 50, 40).count("\n") >= 2
+
+
+def test_an_atomic_write_writes_through_links_and_special_files(tmp_path):
+    """A run's files replace themselves by rename; a symbolic link or a pipe given as the
+    target is written through and stays what it was (a device such as /dev/full alike)."""
+    import os
+    import stat
+    import threading
+
+    write_atomic(tmp_path / "plain.txt", "text")
+    assert (tmp_path / "plain.txt").read_text() == "text" and not (tmp_path / "plain.txt.tmp").exists()
+    target = tmp_path / "target.png"
+    target.write_bytes(b"old")
+    (tmp_path / "link.png").symlink_to(target)
+    write_atomic(tmp_path / "link.png", b"new")
+    assert (tmp_path / "link.png").is_symlink() and target.read_bytes() == b"new"
+    pipe = tmp_path / "pipe"
+    os.mkfifo(pipe)
+    received = []
+    reader = threading.Thread(target=lambda: received.append(pipe.read_bytes()), daemon=True)
+    reader.start()
+    write_atomic(pipe, b"through")
+    reader.join(10)
+    assert received == [b"through"] and stat.S_ISFIFO(os.lstat(pipe).st_mode)

@@ -6,12 +6,14 @@ robot file's ``[home]``, as the LCDR's platform position)."""
 from __future__ import annotations
 
 import argparse
+import io
 from pathlib import Path
 
 import numpy as np
 
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import family_of, load_model
+from cdrm_cosim.results import write_atomic
 from plant_models.robot_files import load_robot_file
 
 NAME = "draw"
@@ -47,10 +49,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path(f"{robot_file.name}.png")
     if not out.suffix and not out.exists():  # as matplotlib names a file given without extension
         out = out.with_name(out.name + ".png")
-    # through a file of our own: matplotlib does not report a failed close (a full disk)
+    encoded = io.BytesIO()  # encoded in memory, then written whole; a failed write (a full disk) is reported
+    ax.figure.savefig(encoded, dpi=120, bbox_inches="tight", format=Path(out).suffix[1:].lower() or "png")
     try:
-        with open(out, "wb") as file:
-            ax.figure.savefig(file, dpi=120, bbox_inches="tight", format=Path(out).suffix[1:].lower() or "png")
+        write_atomic(out, encoded.getvalue())
     except OSError as err:
         raise UsageError(f"--out: cannot write {out}: {err.strerror or err}") from None
     plt.close(ax.figure)
