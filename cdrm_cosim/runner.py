@@ -42,6 +42,7 @@ from cdrm_cosim.results import CsvStream, OutputError, check_directory, inside, 
 from cdrm_cosim.signal_units import SignalUnits
 from cdrm_cosim.stepping import PartRun, ResultRows, SerialParts, check_parts, chunk_ends, written_until
 from plant_models.datafiles import MAX_DEPTH, ConfigError
+from plant_models.fmugen.build import compiler_identity
 from plant_models.robot_files import _resolve_base as robot_extends_base  # how `extends` names a robot file
 from plant_models.robot_files import robot_path
 
@@ -203,7 +204,7 @@ def _versions() -> dict[str, str]:
     except PackageNotFoundError:
         own = "0.0.0+source"
     return {"cdrm-cosim": own, "python": platform.python_version(),
-            **{p: version(p) for p in packages}}
+            **{p: version(p) for p in packages}, "cc": compiler_identity()}  # cc: what built the plant FMUs
 
 
 # ---------------------------------------------------------------------------------------------

@@ -168,3 +168,22 @@ def test_validate_never_writes_into_the_fmu_cache(tmp_path):
     assert cli.main(["validate", str(experiment)]) == 0
     after = sorted(p.name for p in FMU_DIR.iterdir()) if FMU_DIR.exists() else []
     assert after == before
+
+
+def test_another_compiler_builds_into_another_entry(tmp_path, monkeypatch):
+    """Binaries are never reused across compilers: a compiler that says another version (a
+    real one: gcc behind a wrapper, as after an upgrade) gets its own entry, built by it."""
+    wrapper = tmp_path / "bin" / "gcc-next"
+    wrapper.parent.mkdir()
+    wrapper.write_text('#!/bin/sh\nif [ "$1" = "--version" ]; then echo "gcc (next) 99.0.0"; exit 0; fi\n'
+                       f'touch "{tmp_path / "used"}"\nexec gcc "$@"\n')
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{wrapper.parent}{os.pathsep}{os.environ['PATH']}")
+    cache = tmp_path / "fmus"
+    first = cached_fmu(first_order_lag(), cache)
+    assert not (tmp_path / "used").exists()
+    other = cached_fmu(first_order_lag(), cache, cc="gcc-next")
+    assert (tmp_path / "used").exists()  # built, not taken from gcc's entry
+    assert other != first and other.parent.parent == first.parent.parent == cache
+    assert other == cache_path(first_order_lag(), cache, cc="gcc-next") and verify_fmu(other)
+    assert cached_fmu(first_order_lag(), cache) == first  # gcc's entry still found

@@ -162,23 +162,43 @@ def generator_sources_digest() -> str:
     return h.hexdigest()
 
 
-def cache_key(defn: PlantDefinition, gen: GeneratedFMU | None = None) -> str:
+@functools.lru_cache(maxsize=8)
+def compiler_identity(cc: str = "gcc") -> str:
+    """What builds the binaries: the compiler's path, the first line of ``cc --version`` and
+    its target (``cc -dumpmachine``); ``"none"`` when ``cc`` is not on PATH. A compiler
+    upgrade thus changes every cache key: binaries are never reused across compilers."""
+    exe = shutil.which(cc)
+    if exe is None:
+        return "none"
+    lines = []
+    for flag in ("--version", "-dumpmachine"):
+        try:
+            done = subprocess.run([exe, flag], capture_output=True, text=True, timeout=30)
+            lines.append((done.stdout.strip().splitlines() or [""])[0])
+        except (OSError, subprocess.SubprocessError):
+            lines.append("")
+    return " | ".join([exe, *lines])
+
+
+def cache_key(defn: PlantDefinition, gen: GeneratedFMU | None = None, cc: str = "gcc") -> str:
     """The content key of ``defn``'s cached FMU (hex sha256): the generated model description
     and C sources (hence every resolved robot-file value and the plant definition's code), the
-    generator version and compiler flags (all in the content hash), the generator's sources
-    and the binary platform."""
+    generator version and compiler flags (all in the content hash), the generator's sources,
+    the binary platform and the compiler (:func:`compiler_identity`)."""
     gen = gen or generate(defn)
     bindir, _ = platform_dir()
     h = hashlib.sha256()
-    for part in (f"fmugen-cache {CACHE_LAYOUT}", gen.content_hash, generator_sources_digest(), bindir):
+    for part in (f"fmugen-cache {CACHE_LAYOUT}", gen.content_hash, generator_sources_digest(), bindir,
+                 compiler_identity(cc)):
         h.update(part.encode() + b"\0")
     return h.hexdigest()
 
 
-def cache_path(defn: PlantDefinition, cache_dir: str | os.PathLike, gen: GeneratedFMU | None = None) -> Path:
+def cache_path(defn: PlantDefinition, cache_dir: str | os.PathLike, gen: GeneratedFMU | None = None,
+               cc: str = "gcc") -> Path:
     """``<cache_dir>/<name>-<key[:16]>/<name>.fmu``: the file keeps the model identifier as its
     name, the directory carries the content key, so different contents never share a file."""
-    return Path(cache_dir) / f"{defn.name}-{cache_key(defn, gen)[:16]}" / f"{defn.name}.fmu"
+    return Path(cache_dir) / f"{defn.name}-{cache_key(defn, gen, cc)[:16]}" / f"{defn.name}.fmu"
 
 
 def _warn(message: str) -> None:
@@ -305,7 +325,7 @@ def cached_fmu(defn: PlantDefinition, cache_dir: str | os.PathLike, *, write: bo
     if write is None:
         write = _CACHE_WRITABLE.get()
     gen = generate(defn)
-    path = cache_path(defn, cache_dir, gen)
+    path = cache_path(defn, cache_dir, gen, cc)
     if not force and _reusable(path, gen):
         return path
     if not write:
