@@ -205,3 +205,34 @@ def test_every_shipped_sweep_file_loads_with_members_that_validate(path):
     assert members
     for member in (members[0], members[-1]):
         load_experiment(spec.experiment_path, list(member.overrides))  # the overrides include [sweep] set
+
+
+def test_a_gain_grid_of_vectors_is_drawn_against_the_element_that_varies(tmp_path):
+    """A grid over list values (Λ = [λ], Γ = s·(1, 0.1, 0.001, 0.001), as the shipped gain
+    grid) is drawn against the first element that differs (λ, s), on a log axis when it spans
+    a decade; a parameter that is no number or list of numbers is not drawn."""
+    from cdrm_cosim.sweep.engine import MemberResult, SweepOutcome
+    from cdrm_cosim.sweep.figures import grid_cells, parameter_axes, plot_sweep
+    from cdrm_cosim.sweep.spec import Member
+
+    lambdas, scales = (5.0, 40.0), (0.25, 16.0)
+    results = []
+    for lam in lambdas:
+        for s in scales:
+            gamma = [s * g for g in (1.0, 0.1, 0.001, 0.001)]
+            parameters = {"blocks.c.params.Lambda": [lam], "blocks.c.params.Gamma": gamma, "blocks.c.params.theta0": "zero"}
+            results.append(MemberResult(Member(len(results), parameters, ()), "complete", None, 1.0,
+                                        {"adaptive.rms_error": lam * s * 1e-5}))
+    axes = parameter_axes(results)
+    assert [(label, values) for label, _key, values in axes] == [
+        ("blocks.c.params.Lambda[1]", [5.0, 5.0, 40.0, 40.0]), ("blocks.c.params.Gamma[1]", [0.25, 16.0, 0.25, 16.0])]
+    xs, ys, grid = grid_cells(axes[0][2], axes[1][2], [r.metrics["adaptive.rms_error"] for r in results])
+    assert (xs, ys) == ([5.0, 40.0], [0.25, 16.0])
+    for lam in lambdas:
+        for s in scales:  # rows: Γ's scale, columns: Λ
+            assert grid[ys.index(s), xs.index(lam)] == lam * s * 1e-5
+    assert grid_cells([1.0, 1.0], [2.0, 2.0], [0.1, 0.2]) is None  # the same cell twice: no grid
+    (tmp_path / "sweep").mkdir()
+    names = {p.name for p in plot_sweep(SweepOutcome(tmp_path / "sweep", "complete", results), random=False)}
+    assert names == {"rms_error_vs_blocks_c_params_Lambda_1.png", "rms_error_vs_blocks_c_params_Gamma_1.png",
+                     "rms_error_grid_adaptive.png"}  # and the 2 × 2 grid's cells

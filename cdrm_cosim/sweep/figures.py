@@ -21,24 +21,28 @@ def plot_sweep(outcome: SweepOutcome, random: bool) -> list[Path]:
     figure_dir = outcome.out_dir / "figures"
     figure_dir.mkdir(exist_ok=True)
     coordinate_units = _coordinate_units(outcome)
-    parameters = [p for p in done[0].member.parameters if all(isinstance(r.member.parameters[p], (int, float)) for r in done)]
+    axes = parameter_axes(done)
     metrics = sorted({column.split(".", 1)[1] for r in done for column in r.metrics})
     loops = sorted({column.split(".", 1)[0] for r in done for column in r.metrics})
     paths = []
     for metric in metrics:
-        for parameter in parameters:
+        for label, file_key, values in axes:
             fig, ax = plt.subplots(figsize=(6, 4))
             for loop in loops:
-                points = [(r.member.parameters[parameter], r.metrics.get(f"{loop}.{metric}")) for r in done]
+                points = [(x, r.metrics.get(f"{loop}.{metric}")) for x, r in zip(values, done)]
                 points = [(x, y) for x, y in points if y is not None]
                 ax.plot([x for x, _ in points], [y for _, y in points], "o", markersize=4, label=loop)
-            ax.set_xlabel(parameter.split(",")[0], fontsize=8)
+            ax.set_xlabel(label, fontsize=8)
             ax.set_ylabel(f"{metric} [{_unit(metric, coordinate_units)}]")
+            if min(values) > 0 and max(values) >= 10 * min(values):  # a gain grid spanning decades
+                ax.set_xscale("log")
             if _base(metric) in ERROR_METRICS:
                 ax.set_yscale("log")
             ax.grid(True, alpha=0.3)
-            paths.append(_finish(fig, ax, f"{metric} against {parameter.split(',')[0].rsplit('.', 1)[-1]}",
-                                 figure_dir / f"{_file_name(metric)}_vs_{_safe(parameter)}.png"))
+            paths.append(_finish(fig, ax, f"{metric} against {label.rsplit('.', 1)[-1]}",
+                                 figure_dir / f"{_file_name(metric)}_vs_{file_key}.png"))
+        if len(axes) == 2:
+            paths += _grid_figures(metric, axes, done, loops, _unit(metric, coordinate_units), figure_dir)
         if random:
             fig, ax = plt.subplots(figsize=(6, 4))
             for loop in loops:
@@ -53,15 +57,87 @@ def plot_sweep(outcome: SweepOutcome, random: bool) -> list[Path]:
     return paths
 
 
-def _finish(fig, ax, title: str, path: Path) -> Path:
-    """Legend, title, layout; saved to ``path`` and closed."""
-    import matplotlib.pyplot as plt
+def parameter_axes(done: list) -> list[tuple[str, str, list[float]]]:
+    """Each varied parameter as numbers to plot the metrics against, one per member of
+    ``done``: (axis label, file-name key, values). A number is taken as it is; a list of
+    numbers (a gain vector, e.g. Γ = s·(1, 0.1, 0.001, 0.001)) by its first element that
+    differs between members, labelled ``name[k]`` (1-based); other values are not drawn."""
+    axes = []
+    for parameter in done[0].member.parameters:
+        values = [r.member.parameters[parameter] for r in done]
+        name = parameter.split(",")[0]
+        if all(_number(v) for v in values):
+            axes.append((name, _safe(parameter), [float(v) for v in values]))
+        elif all(isinstance(v, list) and v and len(v) == len(values[0]) and all(map(_number, v)) for v in values):
+            varying = [k for k in range(len(values[0])) if len({float(v[k]) for v in values}) > 1]
+            k = varying[0] if varying else 0
+            axes.append((f"{name}[{k + 1}]", f"{_safe(parameter)}_{k + 1}", [float(v[k]) for v in values]))
+    return axes
 
-    ax.legend(fontsize=8)
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _grid_figures(metric: str, axes: list[tuple[str, str, list[float]]], done: list, loops: list[str], unit: str,
+                  figure_dir: Path) -> list[Path]:
+    """For a full grid over two parameters (a gain grid): per loop whose metric varies, the
+    metric over the grid as coloured cells with their values (log colours for the errors)."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from matplotlib.colors import LogNorm
+
+    (x_label, _xk, x_values), (y_label, _yk, y_values) = axes
+    paths = []
+    for loop in loops:
+        cells = grid_cells(x_values, y_values, [r.metrics.get(f"{loop}.{metric}") for r in done])
+        if cells is None:
+            return []
+        xs, ys, grid = cells
+        if np.isnan(grid).all() or np.nanmin(grid) == np.nanmax(grid):  # nothing to show (a loop the grid leaves alone)
+            continue
+        fig, ax = plt.subplots(figsize=(6, 4.5))
+        norm = LogNorm() if _base(metric) in ERROR_METRICS and np.nanmin(grid) > 0 else None
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", norm=norm)
+        for (row, column), value in np.ndenumerate(grid):
+            if np.isfinite(value):
+                ax.text(column, row, f"{value:.2g}", ha="center", va="center", fontsize=7,
+                        color="black" if image.norm(value) > 0.6 else "white")
+        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+        ax.set_xlabel(x_label, fontsize=8)
+        ax.set_ylabel(y_label, fontsize=8)
+        fig.colorbar(image, ax=ax, label=f"{metric} [{unit}]")
+        paths.append(_finish(fig, ax, f"{loop}: {metric} over the grid", figure_dir / f"{_file_name(metric)}_grid_{loop}.png",
+                             legend=False))
+    return paths
+
+
+def grid_cells(x_values: list[float], y_values: list[float], metric_values: list[float | None]):
+    """The members' metric on their full grid: (sorted x values, sorted y values, array
+    [y index, x index], NaN where a member has no value), or None when the members are not
+    each cell of a grid once."""
+    import numpy as np
+
+    xs, ys = sorted(set(x_values)), sorted(set(y_values))
+    if len(xs) * len(ys) != len(metric_values) or len(set(zip(x_values, y_values))) != len(metric_values):
+        return None
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for x, y, value in zip(x_values, y_values, metric_values):
+        grid[ys.index(y), xs.index(x)] = np.nan if value is None else value
+    return xs, ys, grid
+
+
+def _finish(fig, ax, title: str, path: Path, legend: bool = True) -> Path:
+    """Legend, title, layout; saved to ``path`` (written whole, :func:`cdrm_cosim.figures.save`)
+    and closed."""
+    from cdrm_cosim.figures import save
+
+    if legend:
+        ax.legend(fontsize=8)
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save(fig, path)
     return path
 
 
