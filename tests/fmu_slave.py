@@ -12,6 +12,16 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 
 
+def fails_with(capfd, message: str, make) -> None:
+    """``make()`` raises fmpy's FMICallException and the FMU logged ``message`` (its logger
+    prints to stdout)."""
+    import pytest
+
+    with pytest.raises(FMICallException):
+        make()
+    assert message in capfd.readouterr().out
+
+
 def vec(name: str, values) -> dict[str, float]:
     """``{name[1]: v1, name[2]: v2, …}``."""
     return {f"{name}[{i + 1}]": float(v) for i, v in enumerate(values)}

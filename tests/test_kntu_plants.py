@@ -12,14 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
-from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 from plant_models.cable.split_drive import SPLIT_COUPLINGS
 from plant_models.export import export_fmus
 from plant_models.family import plant_families
 from plant_models.robot_files import load_robot_file
-from fmu_slave import Slave, vec
+from fmu_slave import Slave, fails_with, vec
 
 ROBOT = "kntu_true"
 KINDS = ["wrench", "ideal_cable", "winch", "split_drive", "split_platform"]
@@ -363,34 +362,28 @@ def test_split_pair_converges_to_winch(fmus, geo):
 # --------------------------------------------------------------------------- errors
 
 
-def _fails(capfd, message: str, make) -> None:
-    with pytest.raises(FMICallException):
-        make()
-    assert message in capfd.readouterr().out
-
-
 def test_errors_are_reported(fmus, geo, capfd):
     # non-positive mass / inertia
-    _fails(capfd, "mass must be > 0", lambda: Slave(fmus["ideal_cable"], {"mass": 0.0}))
-    _fails(capfd, "inertia_z must be > 0", lambda: Slave(fmus["winch"], {"inertia_z": -1.0}))
+    fails_with(capfd, "mass must be > 0", lambda: Slave(fmus["ideal_cable"], {"mass": 0.0}))
+    fails_with(capfd, "inertia_z must be > 0", lambda: Slave(fmus["winch"], {"inertia_z": -1.0}))
     s = Slave(fmus["wrench"])
     s.set({"mass": -2.0})  # tunable: refused at the next step
-    _fails(capfd, "mass must be > 0", lambda: s.step())
+    fails_with(capfd, "mass must be > 0", lambda: s.step())
     s.close()
     # a cable of zero length: attachment 1 on winch 1
     x0 = np.array([*(geo.A[0] - geo.R * np.array([math.cos(geo.theta[0]), math.sin(geo.theta[0])])), 0.0])
     assert geo.lengths(x0)[0] < 1e-12
     for kind in ("wrench", "ideal_cable", "winch", "split_platform"):
-        _fails(capfd, "cable 1 has zero length", lambda: Slave(fmus[kind], vec("x0", x0)))
+        fails_with(capfd, "cable 1 has zero length", lambda: Slave(fmus[kind], vec("x0", x0)))
     # non-finite inputs
     for kind, name in (("wrench", "wrench[2]"), ("ideal_cable", "tension[3]"), ("winch", "motor_torque[4]"),
                        ("split_platform", "cable_payout[1]")):
         s = Slave(fmus[kind])
         s.set({name: math.nan})
-        _fails(capfd, "not finite", lambda: s.step())
+        fails_with(capfd, "not finite", lambda: s.step())
         s.close()
     # a free length <= 0: the drum winds in more than the whole cable
     s = Slave(fmus["split_platform"])
     s.set(vec("cable_payout", [0.0, -5.0, 0.0, 0.0]))
-    _fails(capfd, "cable 2: free length", lambda: s.step())
+    fails_with(capfd, "cable 2: free length", lambda: s.step())
     s.close()

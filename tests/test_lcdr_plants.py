@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
-from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from scipy.optimize import fsolve, linprog
 from scipy.spatial.transform import Rotation
@@ -24,7 +23,7 @@ from plant_models.families.lcdr.definitions import LCDR_SPLIT_COUPLINGS
 from plant_models.families.lcdr.parameters import SPOOLS
 from plant_models.family import plant_families
 from plant_models.robot_files import load_robot_file
-from fmu_slave import Slave, vec
+from fmu_slave import Slave, fails_with, vec
 
 ROBOT = "lcdr"
 KINDS = ["ideal_cable", "motor_cable", "split_drive", "split_platform"]
@@ -582,33 +581,27 @@ def test_split_pair_converges_to_motor_cable(fmus, robot):
 # --------------------------------------------------------------------------- errors
 
 
-def _fails(capfd, message: str, make) -> None:
-    with pytest.raises(FMICallException):
-        make()
-    assert message in capfd.readouterr().out
-
-
 def test_errors_are_reported(fmus, robot, capfd):
-    _fails(capfd, "mass must be > 0", lambda: Slave(fmus["ideal_cable"], {"mass": 0.0}))
-    _fails(capfd, "inertia must be > 0", lambda: Slave(fmus["motor_cable"], {"inertia[2]": -1.0}))
+    fails_with(capfd, "mass must be > 0", lambda: Slave(fmus["ideal_cable"], {"mass": 0.0}))
+    fails_with(capfd, "inertia must be > 0", lambda: Slave(fmus["motor_cable"], {"inertia[2]": -1.0}))
     s = Slave(fmus["split_platform"])
     s.set({"mass": -2.0})  # tunable: refused at the next step
-    _fails(capfd, "mass must be > 0", lambda: s.step())
+    fails_with(capfd, "mass must be > 0", lambda: s.step())
     s.close()
     # a cable of zero length: attachment 8 on its anchor
     x0 = robot.A[7] - robot.C[7]
     assert np.linalg.norm(robot.A - (x0 + robot.C), axis=1)[7] < 1e-12
     for kind in PLATFORMS:
-        _fails(capfd, "cable 8 has zero length", lambda: Slave(fmus[kind], vec("x0", x0)))
+        fails_with(capfd, "cable 8 has zero length", lambda: Slave(fmus[kind], vec("x0", x0)))
     for kind, name in (("ideal_cable", "tension[3]"), ("ideal_cable", "disturbance[2]"),
                        ("motor_cable", "motor_torque[4]"), ("motor_cable", "disturbance[3]"),
                        ("split_platform", "spool_payout[1]"), ("split_platform", "disturbance[1]")):
         s = Slave(fmus[kind])
         s.set({name: math.nan})
-        _fails(capfd, "not finite", lambda: s.step())
+        fails_with(capfd, "not finite", lambda: s.step())
         s.close()
     # a free length <= 0: drive 2 winds in more than the whole cable (both of its cables)
     s = Slave(fmus["split_platform"])
     s.set(vec("spool_payout", [0.0, -5.0, 0.0, 0.0, 0.0, 0.0]))
-    _fails(capfd, "cable 3: free length", lambda: s.step())
+    fails_with(capfd, "cable 3: free length", lambda: s.step())
     s.close()
