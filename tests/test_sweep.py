@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -155,8 +156,13 @@ def test_a_sweep_interrupted_by_ctrl_c_resumes_to_the_same_table(tmp_path):
     assert process.returncode == 130
     interrupted = pd.read_csv(out / "sweep.csv")
     assert (interrupted["status"] != "complete").any() and (interrupted["status"] == "complete").any()
-    assert subprocess.run(command + ["--resume"], capture_output=True, timeout=300).returncode == 0
+    resumed = subprocess.run(command + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0
     pd.testing.assert_frame_equal(_table(out), _table(whole))
+    # progress: one line per member run now, with its wall time and, but for the last, the time left
+    lines = [line for line in resumed.stdout.splitlines() if line.startswith("[")]
+    assert lines and all(re.fullmatch(r"\[\d/6\] member_000\d: complete \(\d+\.\d s(; ~\d+ s left)?\)", line) for line in lines)
+    assert lines[-1].startswith("[6/6]") and "left" not in lines[-1]
 
 
 def test_per_coordinate_errors_and_their_figures(tmp_path):

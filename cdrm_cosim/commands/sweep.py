@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 from cdrm_cosim.errors import UsageError
@@ -38,9 +39,16 @@ def run(args: argparse.Namespace) -> int:
     spec = load_sweep(args.sweep)
     out = args.out or Path("sweeps") / spec.sweep.name
 
+    finished: list[float] = []  # when each member run by this command ended (perf_counter)
+
     def progress(result, done, total):
+        finished.append(time.perf_counter())
         note = f" — {result.reason}" if result.reason else ""
-        print(f"[{done}/{total}] {result.member.name}: {result.status}{note}", flush=True)
+        times = [f"{result.wall_time_s:.1f} s"] if result.wall_time_s is not None else []  # the member's own
+        if len(finished) > 1 and done < total:  # at the pace of the members finished since the first
+            times.append(f"~{(finished[-1] - finished[0]) / (len(finished) - 1) * (total - done):.0f} s left")
+        timing = f" ({'; '.join(times)})" if times else ""
+        print(f"[{done}/{total}] {result.member.name}: {result.status}{timing}{note}", flush=True)
 
     outcome = run_sweep(spec, out, args.workers, args.scheduler, args.resume, progress)
     if not args.no_figures:
