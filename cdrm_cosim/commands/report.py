@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cdrm_cosim.background import freeze_for_forks
 from cdrm_cosim.report import write_report
 
 NAME = "report"
@@ -19,5 +20,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    freeze_for_forks()  # each run's figures are drawn in a forked process
     print(write_report(args.run_dirs, args.out, parallel=True))
     return 0

@@ -18,7 +18,7 @@ import io
 import sys
 from pathlib import Path
 
-from cdrm_cosim.background import Background
+from cdrm_cosim.background import Background, freeze_for_forks
 from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.limits import resolve_limits
@@ -109,6 +109,7 @@ def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int
         from cdrm_cosim.report import check_report_target
 
         check_report_target(args.report, "--report")
+    freeze_for_forks()  # the parts' and the figures' processes scan only their own objects
     exit_code, run_dirs = 0, []
     for experiment, out_dir, previous in plan:
         remove_files(previous)
