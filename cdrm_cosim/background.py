@@ -11,7 +11,6 @@ in the caller at submission, with the same error capture: one code path, the sam
 
 from __future__ import annotations
 
-import gc
 import os
 import pickle
 import signal
@@ -20,18 +19,6 @@ from dataclasses import dataclass
 from typing import Any, BinaryIO, Callable
 
 from cdrm_cosim.errors import UsageError
-
-
-def freeze_for_forks() -> None:
-    """Move every object of this process into the garbage collector's permanent generation
-    (``gc.freeze``), for a command that is about to fork: a child's collections then scan
-    only the objects it makes, instead of the ~200 000 it inherits (and writing to their
-    headers, which copies the pages they share with this process). Measured on a run's block
-    figures drawn in a forked child: about 10 % less CPU. For short-lived command processes
-    only: the frozen objects are never collected as cyclic garbage (a notebook calling the API
-    would keep every cycle made before the call)."""
-    gc.collect()
-    gc.freeze()
 
 
 @dataclass(frozen=True)

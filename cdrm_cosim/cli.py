@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Sequence
 
 from cdrm_cosim import __version__
+from cdrm_cosim.collector import paused
 from cdrm_cosim.errors import UsageError
 
 #: exit codes of the signals (128 + the signal number, as a shell reports them)
@@ -156,12 +157,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         try:
             _numba_cache_fallback()
-            parser = build_parser(args_list)
-            try:
-                args = parser.parse_args(args_list)
-            except SystemExit as done:  # --help, --version: printed; a closed pipe shows at the flush
-                sys.stdout.flush()
-                return done.code if isinstance(done.code, int) else 0
+            with paused():  # importing the command: no collections while its modules pile up
+                parser = build_parser(args_list)
+                try:
+                    args = parser.parse_args(args_list)
+                except SystemExit as done:  # --help, --version: printed; a closed pipe shows at the flush
+                    sys.stdout.flush()
+                    return done.code if isinstance(done.code, int) else 0
             if not getattr(args, "command", None):
                 parser.print_help()
                 return 2

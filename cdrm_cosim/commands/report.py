@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cdrm_cosim.background import freeze_for_forks
+from cdrm_cosim.collector import freeze_for_forks
 from cdrm_cosim.report import write_report
 
 NAME = "report"

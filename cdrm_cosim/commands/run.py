@@ -18,7 +18,8 @@ import io
 import sys
 from pathlib import Path
 
-from cdrm_cosim.background import Background, freeze_for_forks
+from cdrm_cosim.background import Background
+from cdrm_cosim.collector import freeze_for_forks, paused
 from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.limits import resolve_limits
@@ -89,27 +90,9 @@ def plot_run(out_dir: Path) -> list[Path]:
 
 
 def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int:
-    if args.report or not args.no_figures:  # matplotlib and pandas (~0.6 s) only for a command that draws,
-        import cdrm_cosim.report  # noqa: F401 - and before the runs, not between them
-    experiments = load_from_arguments(args)
-    several = len(experiments) > 1
-    plan, seen = [], {}
-    for experiment in experiments:  # every check before anything runs or is removed
-        resolve_limits(experiment)
-        check_columns(experiment)
-        name = experiment.spec.experiment.name
-        out_dir = run_directory(args.out, name, several)
-        key = out_dir.resolve()
-        if key in seen:
-            raise UsageError(f"experiments {seen[key]} and {experiment.path} are both named {name!r}: "
-                             f"their runs would share {out_dir}")
-        seen[key] = experiment.path
-        plan.append((experiment, out_dir, prepare_run_directory(experiment, out_dir, not args.no_figures, args.force)))
-    if args.report:
-        from cdrm_cosim.report import check_report_target
-
-        check_report_target(args.report, "--report")
-    freeze_for_forks()  # the parts' and the figures' processes scan only their own objects
+    with paused():  # loading: no collections while the experiments' objects pile up
+        plan = _plan(args)
+        freeze_for_forks()  # then collected once; the parts' and the figures' processes scan only their own
     exit_code, run_dirs = 0, []
     for experiment, out_dir, previous in plan:
         remove_files(previous)
@@ -138,6 +121,32 @@ def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int
     if report is not None:
         print(f"report: {report}")
     return exit_code
+
+
+def _plan(args: argparse.Namespace) -> list[tuple]:
+    """Every experiment loaded and checked, its run directory checked and the files of a
+    previous run there listed (to remove with --force): (experiment, run directory, files)."""
+    if args.report or not args.no_figures:  # matplotlib and pandas (~0.6 s) only for a command that draws,
+        import cdrm_cosim.report  # noqa: F401 - and before the runs, not between them
+    experiments = load_from_arguments(args)
+    several = len(experiments) > 1
+    plan, seen = [], {}
+    for experiment in experiments:  # every check before anything runs or is removed
+        resolve_limits(experiment)
+        check_columns(experiment)
+        name = experiment.spec.experiment.name
+        out_dir = run_directory(args.out, name, several)
+        key = out_dir.resolve()
+        if key in seen:
+            raise UsageError(f"experiments {seen[key]} and {experiment.path} are both named {name!r}: "
+                             f"their runs would share {out_dir}")
+        seen[key] = experiment.path
+        plan.append((experiment, out_dir, prepare_run_directory(experiment, out_dir, not args.no_figures, args.force)))
+    if args.report:
+        from cdrm_cosim.report import check_report_target
+
+        check_report_target(args.report, "--report")
+    return plan
 
 
 def _wait_for(figures: Background) -> int:
