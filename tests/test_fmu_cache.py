@@ -187,3 +187,32 @@ def test_another_compiler_builds_into_another_entry(tmp_path, monkeypatch):
     assert other != first and other.parent.parent == first.parent.parent == cache
     assert other == cache_path(first_order_lag(), cache, cc="gcc-next") and verify_fmu(other)
     assert cached_fmu(first_order_lag(), cache) == first  # gcc's entry still found
+
+
+def test_prune_removes_the_entries_unused_for_days(tmp_path, capsys):
+    """``export-fmus --prune DAYS``: an entry built or reused within DAYS days stays, one
+    unused for longer goes, and nothing else in the folder is touched."""
+    import time
+
+    from cdrm_cosim import cli
+    from plant_models.fmugen.examples import mass_spring_damper
+
+    cache = tmp_path / "fmus"
+    reused, unused = cached_fmu(first_order_lag(), cache), cached_fmu(mass_spring_damper(), cache)
+    long_ago = time.time() - 40 * 86400
+    for fmu in (reused, unused):
+        for path in (fmu, checksum_path(fmu)):
+            os.utime(path, (long_ago, long_ago))
+    foreign = cache / "notes-0123456789abcdef"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("not an FMU entry")
+    (cache / "README.md").write_text("kept")
+    assert cached_fmu(first_order_lag(), cache) == reused  # reused now: in use again
+    assert cli.main(["export-fmus", "--prune", "30", "--out", str(cache)]) == 0
+    out = capsys.readouterr().out
+    assert f"removed {unused.parent}" in out and "pruned 1 entries" in out
+    assert not unused.parent.exists() and verify_fmu(reused)
+    assert (foreign / "notes.txt").is_file() and (cache / "README.md").is_file()
+    assert cli.main(["export-fmus", "--prune", "0", "--out", str(cache)]) == 0  # 0: every entry
+    assert not reused.parent.exists() and (foreign / "notes.txt").is_file()
+    assert cli.main(["export-fmus", "--prune", "-1", "--out", str(cache)]) == 2

@@ -117,6 +117,7 @@ from .build import (
     checksum_path,
     fmu_content_hash,
     generate,
+    prune_cache,
     verify_fmu,
 )
 from .definition import INTEGRATORS, INTERNAL_STEP_NAME, DefinitionError, PlantDefinition, State, Variable
@@ -135,6 +136,7 @@ __all__ = [
     "cache_path",
     "checksum_path",
     "verify_fmu",
+    "prune_cache",
     "archive_sha256",
     "generate",
     "fmu_content_hash",

@@ -10,10 +10,12 @@ import hashlib
 import io
 import os
 import platform
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 import zipfile
 from dataclasses import dataclass
@@ -327,10 +329,51 @@ def cached_fmu(defn: PlantDefinition, cache_dir: str | os.PathLike, *, write: bo
     gen = generate(defn)
     path = cache_path(defn, cache_dir, gen, cc)
     if not force and _reusable(path, gen):
+        if write:
+            _mark_used(path)
         return path
     if not write:
         return _write_fmu(defn, gen, _private_dir() / path.parent.name / path.name, cc)
     return _write_fmu(defn, gen, path, cc)
+
+
+def _mark_used(fmu_path: Path) -> None:
+    """The entry's last use: the modification time of its checksum file (what
+    :func:`prune_cache` reads); a cache that cannot be written keeps its times."""
+    try:
+        os.utime(checksum_path(fmu_path))
+    except OSError:
+        pass
+
+
+#: a cache entry's directory: ``<model>-<first 16 hex digits of its key>``
+_ENTRY = re.compile(r"^(?P<model>.+)-[0-9a-f]{16}$")
+
+
+def prune_cache(cache_dir: str | os.PathLike, unused_days: float, now: float | None = None) -> list[tuple[Path, int]]:
+    """Remove the entries of the cache ``cache_dir`` (``<model>-<key16>/`` directories, see
+    :func:`cache_path`) not used for ``unused_days`` days (0: every entry): built or reused
+    by :func:`cached_fmu` before then, by the time of their checksum file (of the FMU when
+    it has none). Anything else in ``cache_dir`` stays. Returns (directory, bytes) of each
+    removed entry. A removed entry is simply built again when next needed; a process that
+    has the FMU loaded keeps its copy."""
+    cutoff = (time.time() if now is None else now) - unused_days * 86400.0
+    removed = []
+    root = Path(cache_dir)
+    for entry in sorted(root.iterdir()) if root.is_dir() else ():
+        match = _ENTRY.match(entry.name)
+        if match is None or entry.is_symlink() or not entry.is_dir():
+            continue
+        fmu = entry / f"{match['model']}.fmu"
+        marks = [p for p in (checksum_path(fmu), fmu) if p.is_file()]
+        if not marks:  # not an entry of this cache (no FMU of its name)
+            continue
+        if unused_days > 0 and marks[0].stat().st_mtime >= cutoff:
+            continue
+        size = sum(f.stat().st_size for f in entry.rglob("*") if f.is_file())
+        shutil.rmtree(entry)
+        removed.append((entry, size))
+    return removed
 
 
 def build_fmu(defn: PlantDefinition, out_dir: str | os.PathLike, force: bool = False, cc: str = "gcc") -> Path:
