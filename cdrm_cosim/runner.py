@@ -165,7 +165,10 @@ def prepare_run_directory(experiment: Experiment, out_dir: Path, figures: bool, 
         raise OutputError(f"--out: {out_dir} holds another run (results.csv, run.json); "
                           "pass --force to replace it, or choose another directory")
     new = figure_files(experiment, out_dir)
-    return list(dict.fromkeys(_previous_run_files(out_dir) + new))
+    files = _previous_run_files(out_dir) + new
+    # and the temporary file of a PNG whose drawing was killed while it was written (write_atomic)
+    files += [f.with_name(f.name + ".tmp") for f in files if f.suffix == ".png"]
+    return list(dict.fromkeys(files))
 
 
 def remove_files(files: list[Path]) -> None:

@@ -201,13 +201,14 @@ params = { lower = [-0.5], upper = [0.5], size = 2 }
     (run / "notes.txt").write_text("mine")
     (run / "sub").mkdir()
     (run / "sub" / "gain.png").write_bytes(b"not the run's")
+    (run / "wave.png.tmp").write_bytes(b"\x89PNG")  # what a drawing killed while writing wave.png left
     before = _files(run)
     second = _wave(tmp_path, duration=0.02, file="second.toml")
     assert "--force" in _one_line_error(_cli("run", second, "--out", run, "--no-figures"))
     assert _files(run) == before  # nothing touched
     assert _cli("run", second, "--out", run, "--no-figures", "--force").returncode == 0
     after = _files(run)
-    # the previous run's files are gone (its gain.png too), everything else stays
+    # the previous run's files are gone (its gain.png and the temporary wave.png.tmp too), everything else stays
     assert set(after) == {"results.csv", "run.json", "notes.txt", "sub/gain.png"}
     assert after["notes.txt"] == b"mine" and after["sub/gain.png"] == b"not the run's"
     assert len(pd.read_csv(run / "results.csv")) == 21
