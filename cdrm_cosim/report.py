@@ -566,11 +566,12 @@ def check_report_target(out: Path, flag: str = "--out") -> None:
 
 
 def _own_figures(figure_dir: Path, name: str) -> list[Path]:
-    """The files in ``figure_dir`` named as this module names run ``name``'s figures (and the
-    robot sketches ``<name>_robot_<row>.png`` that reports before the pose strip drew)."""
+    """The files in ``figure_dir`` named as this module names run ``name``'s figures (with the
+    ``.png.tmp`` a drawing killed while writing may leave, and the robot sketches
+    ``<name>_robot_<row>.png`` that reports before the pose strip drew)."""
     if not figure_dir.is_dir():
         return []
-    own = {f"{name}_{key}.png" for key in _FIGURE_KEYS}
+    own = {f"{name}_{key}.png{tmp}" for key in _FIGURE_KEYS for tmp in ("", ".tmp")}
     robot = re.compile(re.escape(name) + r"_robot_\d+\.png")
     return [path for path in figure_dir.iterdir()
             if (path.name in own or robot.fullmatch(path.name)) and (path.is_file() or path.is_symlink())]
