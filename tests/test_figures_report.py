@@ -237,10 +237,11 @@ def test_a_parallel_report_that_fails_while_drawing_leaves_no_figures(run_dir, t
 
 def test_a_new_report_removes_what_a_killed_drawing_left(run_dir, tmp_path):
     """A report written again removes its earlier figures of the run, the ``.png.tmp`` of a
-    figure whose drawing was killed while writing among them; other files stay."""
+    figure whose drawing was killed while writing among them (one this run does not draw
+    again: the platform path is the LCDR's), other files stay."""
     figure_dir = tmp_path / "r_figures"
     figure_dir.mkdir()
-    left = figure_dir / f"{run_dir.name}_tension.png.tmp"
+    left = figure_dir / f"{run_dir.name}_path.png.tmp"
     left.write_bytes(b"\x89PNG")
     (figure_dir / "mine.png").write_bytes(b"not the report's")
     R.write_report([run_dir], tmp_path / "r.md")
