@@ -82,7 +82,7 @@ def check_file_target(path: Path, flag: str) -> None:
     """``path`` can be written as a regular file (it is one or does not exist yet, and its
     directory can be used)."""
     path = Path(path)
-    if path.is_symlink() or (path.exists() and not path.is_file()):
+    if path.exists() and not path.is_file():
         raise OutputError(f"{flag}: {path} is {'a directory' if path.is_dir() else _describe(path)}, not a regular file")
     check_directory(path.parent if str(path.parent) else Path("."), flag)
 

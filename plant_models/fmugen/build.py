@@ -350,14 +350,14 @@ def _mark_used(fmu_path: Path) -> None:
 _ENTRY = re.compile(r"^(?P<model>.+)-[0-9a-f]{16}$")
 
 
-def prune_cache(cache_dir: str | os.PathLike, unused_days: float, now: float | None = None) -> list[tuple[Path, int]]:
+def prune_cache(cache_dir: str | os.PathLike, unused_days: float) -> list[tuple[Path, int]]:
     """Remove the entries of the cache ``cache_dir`` (``<model>-<key16>/`` directories, see
     :func:`cache_path`) not used for ``unused_days`` days (0: every entry): built or reused
     by :func:`cached_fmu` before then, by the time of their checksum file (of the FMU when
     it has none). Anything else in ``cache_dir`` stays. Returns (directory, bytes) of each
     removed entry. A removed entry is simply built again when next needed; a process that
     has the FMU loaded keeps its copy."""
-    cutoff = (time.time() if now is None else now) - unused_days * 86400.0
+    cutoff = time.time() - unused_days * 86400.0
     removed = []
     root = Path(cache_dir)
     for entry in sorted(root.iterdir()) if root.is_dir() else ():
