@@ -155,15 +155,15 @@ def build_plant(name: str, spec: PlantSection, path: Path, period_ns: int) -> tu
     group = PlantGroup(name, blocks, frozenset((to_role, port) for _a, _p, to_role, port in level.couplings),
                        {block: role for role, block in block_names.items()})
     for variable, value in spec.start.items():
-        owners = [b for b in group.blocks.values() if variable in b.variables]
+        owners = [b for b in group.blocks.values() if b.start_target(variable) is not None]
         if not owners:
             raise ConfigError(path, f"{key}.start.{variable}", f"no FMU variable {shown(variable)} at fidelity {spec.fidelity!r}")
         for block in owners:
-            refusal = fmu_variable_refusal(block.variables[variable], "start")
+            refusal = fmu_variable_refusal(block.start_target(variable)[0], "start")
             if refusal:
                 raise ConfigError(path, f"{key}.start.{variable}", refusal)
         for block in owners:
-            block.start_values[variable] = value
+            block.set_start(variable, value)
             try:
                 block.check_start_values()
             except StartValueError as err:

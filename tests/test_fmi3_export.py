@@ -135,8 +135,14 @@ def _experiment_cases():
         if not keys:
             continue
         experiment = load_experiment(path)
-        for level in experiment.levels or [None]:
-            cases.append(pytest.param(path, level, keys, marks=pytest.mark.slow, id=f"{path.stem}-{level}"))
+        plants = [table["plant"]] if "plant" in table else list(table.get("plants", {}).values())
+        sets_an_element = any("[" in name for plant in plants for name in plant.get("start", {}))
+        for index, level in enumerate(experiment.levels or [None]):
+            # in the default run: the first level of an experiment that starts an array's element
+            # (``centre_of_mass[1]``), which names one element of an FMI 3.0 array variable
+            default = sets_an_element and index == 0
+            cases.append(pytest.param(path, level, keys, marks=() if default else pytest.mark.slow,
+                                      id=f"{path.stem}-{level}"))
     return cases
 
 

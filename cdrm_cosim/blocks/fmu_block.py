@@ -479,6 +479,36 @@ class FmuBlock(Block):
                 input_values[first:first + size] = converted
         return typed, input_values
 
+    def start_target(self, key: str):
+        """(variable, element) a start-value key names: the variable ``key`` with element None,
+        or, for an FMI 3.0 array, the array and the 0-based element that ``name[i]`` (1-based,
+        the FMI 2.0 scalar's name) names; None when the FMU has no such variable."""
+        if key in self.variables:
+            return self.variables[key], None
+        base, bracket, rest = key.partition("[")
+        variable = self.variables.get(base)
+        if not (bracket and rest.endswith("]") and rest[:-1].isdigit()) or variable is None:
+            return None
+        if not getattr(variable, "dimensions", None) or len(variable.dimensions) != 1:
+            return None
+        element = int(rest[:-1]) - 1
+        return (variable, element) if 0 <= element < _array_size(variable) else None
+
+    def set_start(self, key: str, value) -> None:
+        """Record a start value for the variable or array element ``key`` names
+        (:meth:`start_target`); an element's array keeps its other elements' values."""
+        variable, element = self.start_target(key)
+        if element is None:
+            self.start_values[key] = value
+            return
+        values = self.start_values.get(variable.name)
+        if not isinstance(values, list):
+            size = _array_size(variable)
+            values = ([values] * size if values is not None else
+                      [float(text) for text in str(variable.start).split()] if variable.start is not None else [0.0] * size)
+        values[element] = value
+        self.start_values[variable.name] = values
+
     def check_start_values(self) -> None:
         """Raise :class:`StartValueError` (or FmuLoadError for an unknown name) unless every
         start value fits its variable."""
