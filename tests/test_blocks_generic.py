@@ -111,6 +111,23 @@ def test_sinusoid_kntu_and_derivatives():
     assert_derivatives_consistent(block, np.linspace(0.0, 1.0, 5), atol=1e-5)
 
 
+def test_sinusoid_ramp_starts_from_rest_and_joins_the_sinusoid():
+    """A figure-eight's x = -A + A cos(ωt) (phase π/2) from rest: q, qd, qdd are 0-offset at
+    t = 0, the derivatives agree with finite differences through and after the ramp, and from
+    T_r on the output is the plain sinusoid delayed by T_r/2."""
+    table = {"amplitude": [0.8, 0.3], "frequency": [0.2, 0.4], "phase": [math.pi / 2, 0.0], "offset": [-0.8, 0.0]}
+    ramp = 1.5
+    block = make("sinusoid", {**table, "ramp": ramp})
+    q, qd, qdd = evaluate(block, 0.0)
+    np.testing.assert_allclose(q, [0.0, 0.0], atol=1e-15)
+    assert np.all(qd == 0.0) and np.all(qdd == 0.0)
+    assert_derivatives_consistent(block, [0.1, 0.5, 0.75, 1.2, ramp - 1e-4, ramp + 1e-4, 2.5, 4.0], atol=1e-5)
+    plain = make("sinusoid", table)
+    for t in (ramp, 2.0, 4.4):
+        for ramped, unramped in zip(evaluate(block, t), evaluate(plain, t - ramp / 2)):
+            np.testing.assert_allclose(ramped, unramped, rtol=1e-12, atol=1e-14)
+
+
 def test_sinusoid_amplitude_switched_by_an_event():
     """A disturbance off until an event sets its amplitude (the LCDR experiments)."""
     block = make("sinusoid", {"amplitude": [0.0], "frequency": [1.0], "size": 2})

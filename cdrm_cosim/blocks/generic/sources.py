@@ -162,7 +162,13 @@ class SinusoidSource(_Source):
     """q = offset + A sin(2π f t + φ), qd = 2π f A cos(2π f t + φ), qdd = -(2π f)² A sin(2π f t + φ)
     for t < t_end (if given); q = offset, qd = qdd = 0 from t_end on (KNTU: φ_d = (π/9) sin(πt/20)
     for t < 40 s, 0 after: amplitude π/9, frequency 0.025 Hz, t_end 40). ``amplitude`` and
-    ``offset`` can be changed by a scenario event (the LCDR's disturbance is switched on so)."""
+    ``offset`` can be changed by a scenario event (the LCDR's disturbance is switched on so).
+
+    ``ramp`` = T_r > 0 starts the motion from rest: the sinusoid runs on a warped time τ(t)
+    whose rate rises smoothly from 0 to 1 over T_r, τ'(t) = 3s² − 2s³ with s = t/T_r, so
+    τ(t) = T_r (s³ − s⁴/2) for t < T_r and τ = t − T_r/2 after (the path then lags by T_r/2);
+    q = offset + A sin(ωτ + φ), qd = ωA cos(ωτ + φ) τ', qdd = −ω²A sin(ωτ + φ) τ'² + ωA cos(ωτ + φ) τ''
+    with τ'' = 6 s (1 − s)/T_r: velocity and acceleration start at 0 and stay continuous."""
 
     @dataclass(frozen=True)
     class Parameters:
@@ -171,6 +177,7 @@ class SinusoidSource(_Source):
         phase: tuple[float, ...] = (0.0,)  #: φ (rad)
         offset: tuple[float, ...] = (0.0,)
         t_end: Optional[float] = None  #: s; output = offset from then on
+        ramp: float = checked(non_negative, default=0.0)  #: T_r (s): start from rest over T_r; 0: at once
         size: Optional[int] = checked(positive, default=None)
 
         def __post_init__(self):
@@ -189,12 +196,12 @@ class SinusoidSource(_Source):
         self._rows = self.output_buffer.reshape(3, n)  #: q, qd, qdd as rows of the output buffer
 
     def step(self, t: float, dt: float) -> None:
-        _sinusoid_into(t, self._t_end, self._a, self._omega, self._phase, self._offset, self._rows)
+        _sinusoid_into(t, self._t_end, self.params.ramp, self._a, self._omega, self._phase, self._offset, self._rows)
 
     def compiled_step(self) -> CompiledStep:
         if self._compiled is None:
-            self._compiled = CompiledStep(_sinusoid_into, (T, self._t_end, self._a, self._omega, self._phase,
-                                                           self._offset, self._rows))
+            self._compiled = CompiledStep(_sinusoid_into, (T, self._t_end, self.params.ramp, self._a, self._omega,
+                                                           self._phase, self._offset, self._rows))
         return self._compiled
 
     def set_parameter(self, name: str, value) -> None:
@@ -205,11 +212,23 @@ class SinusoidSource(_Source):
 
 
 @njit(cache=True, error_model="numpy")
-def _sinusoid_into(t, t_end, amplitude, omega, phase, offset, rows):
-    """The sinusoid source's q, qd, qdd at t into ``rows`` (3 × n)."""
+def _sinusoid_into(t, t_end, ramp, amplitude, omega, phase, offset, rows):
+    """The sinusoid source's q, qd, qdd at t into ``rows`` (3 × n), on the warped time τ(t) of
+    a ``ramp`` > 0 (s) or on t itself."""
+    if ramp > 0.0 and t < ramp:
+        s = t / ramp
+        tau, rate, rate_d = ramp * s * s * s * (1.0 - 0.5 * s), s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / ramp
+    else:
+        tau, rate, rate_d = t - 0.5 * ramp, 1.0, 0.0
     for i in range(amplitude.shape[0]):
         if t >= t_end:
             rows[0, i], rows[1, i], rows[2, i] = offset[i], 0.0, 0.0
+        elif ramp > 0.0:
+            angle = omega[i] * tau + phase[i]
+            sine, cosine = amplitude[i] * math.sin(angle), omega[i] * amplitude[i] * math.cos(angle)
+            rows[0, i] = offset[i] + sine
+            rows[1, i] = cosine * rate
+            rows[2, i] = -omega[i] * omega[i] * sine * rate * rate + cosine * rate_d
         else:
             angle = omega[i] * t + phase[i]
             sine = amplitude[i] * math.sin(angle)
