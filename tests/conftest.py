@@ -32,7 +32,6 @@ SLOW_TESTS = frozenset({
     "tests/test_animation.py::test_fewer_rows_than_frames_and_the_default_output",
     "tests/test_animation.py::test_the_single_draw_tight_save_is_savefigs_image",
     "tests/test_cdpr_levels.py::test_kntu_generic_winch_is_the_kntu_winch",
-    "tests/test_cdpr_sag.py::test_static_end_forces_match_irvine",
     "tests/test_cdrm_paper.py::test_report_has_figures_and_the_metrics_table",
     "tests/test_cdrm_plants.py::test_validates_and_simulates",
     "tests/test_cli.py::test_benchmarks_run",
@@ -67,7 +66,6 @@ SLOW_TESTS = frozenset({
     "tests/test_sweep.py::test_per_coordinate_errors_and_their_figures",
     "tests/test_sweep.py::test_resume_reruns_only_what_is_not_complete",
     "tests/test_sweep.py::test_sweep_on_a_real_scheduler_and_two_workers",
-    "tests/test_tutorial_own_robot.py::test_the_tutorial_runs_as_written",
     "tests/test_workspace.py::test_verdicts_agree_with_linprog",
 })
 
@@ -77,10 +75,6 @@ SLOW_FILES = frozenset({
     "tests/test_figure_properties.py",
     "tests/test_cdpr_workspace_experiments.py",
     "tests/test_workspace.py",
-    "tests/test_cdpr_sag.py",
-    "tests/test_cdpr_adaptive.py",
-    "tests/test_cdpr_closed_loop.py",
-    "tests/test_tutorial_own_robot.py",
 })
 
 
