@@ -613,16 +613,17 @@ def home_checks(robot) -> dict:
     a = robot.structure_matrix(q)
     load = robot.inverse_dynamics(q, np.zeros(q.size), np.zeros(q.size))
     closure = force_closure(a)
-    static = holds_static_wrench(a, load, robot.t_min, robot.t_max)
+    low, high = robot.tension_bounds()
+    static = holds_static_wrench(a, load, low, high)
     tension = None
     if static is None:
         from scipy.optimize import linprog
 
-        result = linprog(np.ones(a.shape[1]), A_eq=a, b_eq=load, bounds=(robot.t_min, robot.t_max), method="highs")
+        result = linprog(np.ones(a.shape[1]), A_eq=a, b_eq=load, bounds=np.column_stack((low, high)), method="highs")
         if result.status == 0:
             tension = result.x
     if tension is None:
-        tension = np.full(a.shape[1], max(robot.t_min, 1e-3 * robot.t_max))
+        tension = np.maximum(low, 1e-3 * high)
     return {"force_closure": closure, "static": static, "tension": tension}
 
 

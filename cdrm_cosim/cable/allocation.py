@@ -1,7 +1,8 @@
 """Tension allocation shared by every cable robot (``docs/cable_layer.md``).
 
 Given the structure matrix A (generalised force per unit tension, n_dof × n_cables) and the
-required generalised force w, find tensions t with A·t = w and t_min ≤ t ≤ t_max:
+required generalised force w, find tensions t with A·t = w and t_min ≤ t ≤ t_max (each bound
+one value for every cable or one per cable, :func:`~cdrm_cosim.cable.bounds.per_cable`):
 
 - ``"qp"``: min Σ t² (the minimum-norm distribution), one dense piqp QP;
 - ``"lp"``: min Σ t (the least total tension), DAQP (:mod:`~cdrm_cosim.cable.warm_lp`; a block's
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import piqp
+from cdrm_cosim.cable.bounds import per_cable
 from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into
 from cdrm_cosim.cable.warm_lp import OPTIMAL, WarmTensionLP
 
@@ -47,9 +49,9 @@ class AllocationResult:
         return self.status == "ok"
 
 
-def allocate_qp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float,
+def allocate_qp(structure: np.ndarray, force: np.ndarray, t_min, t_max,
                 tolerance: float = 1e-11) -> AllocationResult:
-    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max, as one dense piqp QP."""
+    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max (scalars or per cable), as one dense piqp QP."""
     n_cables = structure.shape[1]
     solver = piqp.DenseSolver()
     solver.settings.eps_abs = tolerance
@@ -63,8 +65,8 @@ def allocate_qp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: f
         None,
         None,
         None,
-        np.full(n_cables, t_min),
-        np.full(n_cables, t_max),
+        per_cable(t_min, n_cables),
+        per_cable(t_max, n_cables),
     )
     status = solver.solve()
     tension = np.array(solver.result.x)
@@ -77,8 +79,8 @@ def allocate_qp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: f
     )
 
 
-def allocate_lp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float) -> AllocationResult:
-    """min Σ t s.t. structure·t = force, t_min ≤ t ≤ t_max with DAQP (a fresh
+def allocate_lp(structure: np.ndarray, force: np.ndarray, t_min, t_max) -> AllocationResult:
+    """min Σ t s.t. structure·t = force, t_min ≤ t ≤ t_max (scalars or per cable) with DAQP (a fresh
     :class:`~cdrm_cosim.cable.warm_lp.WarmTensionLP`, the solver a block warm-starts per step).
     Infeasible: the tensions within the bounds that fit the force best (bounded least squares)."""
     n_dof, n_cables = structure.shape
@@ -89,15 +91,16 @@ def allocate_lp(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: f
                             torque=force)
 
 
-def allocate_one_redundancy(structure: np.ndarray, force: np.ndarray, t_min: float, t_max: float) -> AllocationResult:
-    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max in closed form, for one more cable
+def allocate_one_redundancy(structure: np.ndarray, force: np.ndarray, t_min, t_max) -> AllocationResult:
+    """min Σ t² s.t. structure·t = force, t_min ≤ t ≤ t_max (scalars or per cable) in closed form, for one more cable
     than degrees of freedom (:mod:`~cdrm_cosim.cable.one_redundancy`)."""
     n_dof, n_cables = structure.shape
     if n_cables != n_dof + 1:
         raise ValueError(f"one redundancy needs n_dof + 1 cables, got {n_cables} for {n_dof} DOF")
     tension, internal = np.empty(n_cables), np.empty(n_cables)
     failed = allocate_one_redundancy_into(np.ascontiguousarray(structure, dtype=float),
-                                          np.ascontiguousarray(force, dtype=float), t_min, t_max, tension, internal)
+                                          np.ascontiguousarray(force, dtype=float), per_cable(t_min, n_cables),
+                                          per_cable(t_max, n_cables), tension, internal)
     return AllocationResult(tension, "infeasible" if failed else "ok", float(tension @ tension), "null_space",
                             torque=np.asarray(force, dtype=float))
 

@@ -16,7 +16,8 @@ Ports (n = n_dof, c = n_cables of the robot file ``robot``):
                                  bound the most in the last infeasible step
 
 Per step: the robot's ``allocation_step(method)`` — min Σt² (``"qp"``) or Σt (``"lp"``) s.t.
-A(q, q̇)·t = w, t_min ≤ t ≤ t_max, or a method of the robot's family (the CDRM's
+A(q, q̇)·t = w, t_min ≤ t ≤ t_max (each cable's own bounds where the robot file gives them per
+cable: the generic CDPR family), or a method of the robot's family (the CDRM's
 ``"recursive"``, Wang et al.'s Algorithm 1, one compiled call); with ``friction`` the cable
 friction of the motion q̇ is in the structure matrix A.
 
@@ -94,10 +95,12 @@ class TensionAllocator(PythonBlock):
     def initialize(self, t0: float) -> None:
         self.count = 0
         self._have_feasible = False
-        self._last_feasible = np.full(self.robot.n_cables, self.robot.t_min)
+        #: each cable's bounds (N): the clipping and the violation of an infeasible step
+        self._t_min, self._t_max = self.robot.tension_bounds()
+        self._last_feasible = self._t_min.copy()
         for array in self.outputs.values():
             array[:] = 0.0
-        self.outputs["tension"][:] = self.robot.t_min
+        self.outputs["tension"][:] = self._t_min
         self._tension = self.outputs["tension"]
         self._hold = self.params.policy == "hold"
         self._flagged = False  #: the infeasible / failed_cable outputs are set (cleared at the next feasible step)
@@ -123,14 +126,14 @@ class TensionAllocator(PythonBlock):
 
     def _infeasible(self, tension: np.ndarray) -> None:
         """``tension`` holds the method's raw result; flag it and apply the policy."""
-        robot, outputs = self.robot, self.outputs
+        outputs = self.outputs
         self.count += 1
         self._flagged = True
         outputs["infeasible"][0] = 1.0
         outputs["infeasible_count"][0] = self.count
-        violation = np.maximum(robot.t_min - tension, tension - robot.t_max)
+        violation = np.maximum(self._t_min - tension, tension - self._t_max)
         outputs["failed_cable"][0] = int(np.argmax(violation)) + 1
         if self.params.policy == "hold" and self._have_feasible:
             tension[:] = self._last_feasible
         elif self.params.policy != "raw":  # best_effort, or hold before the first feasible step
-            np.clip(tension, robot.t_min, robot.t_max, out=tension)
+            np.clip(tension, self._t_min, self._t_max, out=tension)

@@ -23,7 +23,7 @@ Drive model and sign conventions (the plants', docs/cable_layer.md): the cable's
 λ = λ0 − k_t θ_m with k_t = drum_radius / gear_ratio, so θ_m > 0 winds cable in (pays out
 −k_t θ_m) and raises the tension; t = K (L(q) − λ) (+ damping) with K = EA/λ; the motor obeys
 J_m θ̈_m + B_m θ̇_m + k_t t = sat(τ_m): a positive τ_m winds in against the tension. λ0 is the
-pretension free length λ0 = EA·L(q0)/(EA + t_min) (every cable at t_min at q0 with θ_m = 0);
+pretension free length λ0 = EA·L(q0)/(EA + t_min) (every cable at its t_min at q0 with θ_m = 0);
 the block computes it the same way from the nominal robot and its ``q0`` parameter, which must
 equal the plant's initial pose.
 
@@ -185,8 +185,8 @@ class MotorLoop(PythonBlock):
         self.torque_max = drive.motor_torque_max
         self.q0 = broadcast(p.q0, n)
         length0 = robot.cable_lengths(self.q0)
-        #: the plant's pretension free lengths λ0 = EA·L(q0)/(EA + t_min) (m)
-        self.lambda0 = self.stiffness_ea * length0 / (self.stiffness_ea + robot.t_min)
+        #: the plant's pretension free lengths λ0 = EA·L(q0)/(EA + t_min) (m; each cable's own t_min)
+        self.lambda0 = self.stiffness_ea * length0 / (self.stiffness_ea + robot.tension_bounds()[0])
         drives = robot.drives
         m = len(drives)
         self.gain_lambda = broadcast(p.Lambda_m, m)

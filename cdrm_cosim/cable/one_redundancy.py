@@ -3,10 +3,11 @@
 
 A·t = f with A (n × n+1) of full rank has the solutions t = t̄ + α n: t̄ = Aᵀ(AAᵀ)⁻¹f the
 minimum-norm one, n the unit null vector (its entries the signed n × n minors of A). Since
-t̄ ⊥ n, Σt² = |t̄|² + α², so the optimum within t_min ≤ t ≤ t_max is the α of the feasible
+t̄ ⊥ n, Σt² = |t̄|² + α², so the optimum within t_min,i ≤ t_i ≤ t_max,i is the α of the feasible
 interval nearest 0, and the internal force is Q = α n (A·Q = 0). When no α is feasible, α
 minimises the worst bound violation (the force is still produced exactly) and the step is
-reported infeasible.
+reported infeasible. The kernel takes the bounds per cable (arrays of n + 1; a robot with one
+pair for all passes them through :func:`~cdrm_cosim.cable.bounds.per_cable`).
 """
 
 from __future__ import annotations
@@ -44,13 +45,14 @@ def _worst_violation(t0, null, alpha, t_min, t_max):
     worst = -np.inf
     for i in range(t0.shape[0]):
         value = t0[i] + alpha * null[i]
-        worst = max(worst, t_min - value, value - t_max)
+        worst = max(worst, t_min[i] - value, value - t_max[i])
     return worst
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")
 def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, internal):
-    """t and Q = α n into ``tension`` and ``internal`` (N); returns 0 when feasible, else 1."""
+    """t and Q = α n into ``tension`` and ``internal`` (N), each cable within its own
+    [``t_min[i]``, ``t_max[i]``] (N); returns 0 when feasible, else 1."""
     n, c = structure.shape
     null = np.empty(c)
     minor = np.empty((n, n))
@@ -84,12 +86,12 @@ def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, intern
     low, high = -np.inf, np.inf
     for i in range(c):
         if null[i] > 0.0:
-            low = max(low, (t_min - t0[i]) / null[i])
-            high = min(high, (t_max - t0[i]) / null[i])
+            low = max(low, (t_min[i] - t0[i]) / null[i])
+            high = min(high, (t_max[i] - t0[i]) / null[i])
         elif null[i] < 0.0:
-            low = max(low, (t_max - t0[i]) / null[i])
-            high = min(high, (t_min - t0[i]) / null[i])
-        elif t0[i] < t_min or t0[i] > t_max:
+            low = max(low, (t_max[i] - t0[i]) / null[i])
+            high = min(high, (t_min[i] - t0[i]) / null[i])
+        elif t0[i] < t_min[i] or t0[i] > t_max[i]:
             low, high = np.inf, -np.inf
     failed = 0
     if low <= high:
@@ -99,8 +101,8 @@ def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, intern
         alpha, best = 0.0, np.inf
         for i in range(c):
             for j in range(c):
-                for bound_i in (t_min, t_max):
-                    for bound_j in (t_min, t_max):
+                for bound_i in (t_min[i], t_max[i]):
+                    for bound_j in (t_min[j], t_max[j]):
                         slope = null[i] + null[j]
                         if null[i] == 0.0 or null[j] == 0.0 or slope == 0.0:
                             continue

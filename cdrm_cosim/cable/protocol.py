@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 from cdrm_cosim.cable.allocation import SHARED_METHODS, AllocationResult
+from cdrm_cosim.cable.bounds import per_cable
 from cdrm_cosim.cable.warm_lp import WarmTensionLP
 from cdrm_cosim.trajectories import QuinticTrajectory
 from plant_models.cable.parameters import Drive, ElasticCable
@@ -66,9 +67,15 @@ class CableRobot(ABC):
     def __init__(self, params: Any, source: Path | None = None):
         self.params = params
         self.source = source
-        #: tension bounds (N) of the robot file's ``[tension]``: t_min keeps every cable taut
+        #: tension bounds (N) of the robot file's ``[tension]``: t_min keeps every cable taut;
+        #: a family with bounds per cable sets arrays of n_cables (:meth:`tension_bounds`)
         self.t_min = params.tension.t_min
         self.t_max = params.tension.t_max
+
+    def tension_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(t_min, t_max) per cable (two fresh arrays of n_cables, N), whether the robot has
+        one pair for all cables or one per cable (:func:`~cdrm_cosim.cable.bounds.per_cable`)."""
+        return per_cable(self.t_min, self.n_cables), per_cable(self.t_max, self.n_cables)
 
     @property
     def name(self) -> str:

@@ -23,6 +23,8 @@ from __future__ import annotations
 import daqp
 import numpy as np
 
+from cdrm_cosim.cable.bounds import per_cable
+
 #: DAQP exit flag of an optimal solve
 _DAQP_OPTIMAL = 1
 #: DAQP exit flag of an infeasible problem
@@ -53,23 +55,25 @@ class WarmTensionLP:
     Args:
         n_dof: rows of the structure matrix (generalised-force components).
         n_cables: columns of the structure matrix (cables).
-        t_min: lower tension bound (N), the same for every cable.
-        t_max: upper tension bound (N).
+        t_min: lower tension bound (N): one value for every cable, or one per cable.
+        t_max: upper tension bound (N): likewise.
         prox: DAQP's proximal weight ``eps_prox`` for the LP (> 0; it only changes the
             number of iterations, not the optimum).
         iteration_limit: DAQP's ``iter_limit`` per solve.
     """
 
-    def __init__(self, n_dof: int, n_cables: int, t_min: float, t_max: float, *,
+    def __init__(self, n_dof: int, n_cables: int, t_min, t_max, *,
                  prox: float = 1.0, iteration_limit: int = 1000) -> None:
         if n_cables <= n_dof:
             raise ValueError(f"an LP allocation needs more cables than DOF, got {n_cables} for {n_dof}")
-        if not 0.0 <= t_min <= t_max:
+        low, high = per_cable(t_min, n_cables), per_cable(t_max, n_cables)
+        if not np.all((0.0 <= low) & (low <= high)):
             raise ValueError(f"need 0 <= t_min <= t_max, got t_min = {t_min} N, t_max = {t_max} N")
         if prox <= 0.0:
             raise ValueError("DAQP solves an LP by proximal iterations: prox must be > 0")
         self.n_dof, self.n_cables = n_dof, n_cables
-        self.t_min, self.t_max = float(t_min), float(t_max)
+        #: the bounds (n_cables, N)
+        self.t_min, self.t_max = low, high
         self._settings = {"eps_prox": float(prox), "iter_limit": int(iteration_limit)}
         m = n_cables + n_dof
         self._structure = np.zeros((n_dof, n_cables))  # C-contiguous: DAQP takes it without a copy
@@ -145,7 +149,7 @@ class WarmTensionLP:
         # a warm start would make the answer depend on earlier steps
         fallback = daqp.Model()
         fallback.settings = {"eps_prox": 1e-3 * max(1.0, float(np.trace(hessian)) / n), "iter_limit": 10000}
-        fallback.setup(hessian, gradient, np.zeros((0, n)), np.full(n, self.t_max), np.full(n, self.t_min))
+        fallback.setup(hessian, gradient, np.zeros((0, n)), self.t_max.copy(), self.t_min.copy())
         x, _, flag, _ = fallback.solve()
         if flag > 0:
             tension_out[:] = x

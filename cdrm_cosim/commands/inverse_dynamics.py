@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
             max_tension = max(max_tension, result.tension.max())
             csv_out.write_row([t, *result.torque, *result.tension])
     wall = time.perf_counter() - start
+    low, high = robot.tension_bounds()
     metadata = {
         "command": NAME,
         "package_version": __version__,
@@ -89,8 +90,10 @@ def run(args: argparse.Namespace) -> int:
         "rate_hz": args.rate,
         "samples": n_samples,
         "units": units,
-        "t_min_N": robot.t_min,
-        "t_max_N": robot.t_max,
+        # one number each (the figure's lines); bounds per cable: the lowest t_min, the highest
+        # t_max, and each cable's below
+        "t_min_N": float(low.min()),
+        "t_max_N": float(high.max()),
         "min_tension_N": float(min_tension),
         "max_tension_N": float(max_tension),
         "status": "complete" if not infeasible else "complete_with_infeasible_samples",
@@ -99,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         "wall_time_s": wall,
         "microseconds_per_sample": 1e6 * wall / n_samples,
     }
+    if not (np.all(low == low[0]) and np.all(high == high[0])):
+        metadata["t_min_per_cable_N"], metadata["t_max_per_cable_N"] = low.tolist(), high.tolist()
     (out_dir / "tensions.json").write_text(strict_json(metadata) + "\n")
     from cdrm_cosim.figures import plot_inverse_dynamics
 

@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from cdrm_cosim.cable.bounds import reported
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.workspaces.analysis import CLEARANCE, CRITERIA, WrenchSet, criteria_of
 from cdrm_cosim.workspaces.poses import PoseGrid
@@ -64,7 +65,7 @@ def analyse_robot(robot_name: str, criterion="all", grid: PoseGrid | None = None
         table.insert(0, "grid_point", points)
     for name, values in columns.items():
         table[name] = values
-    settings = {"criteria": list(criteria), "tension": [robot.t_min, robot.t_max],
+    settings = {"criteria": list(criteria), "tension": [reported(robot.t_min), reported(robot.t_max)],
                 "wrench_set": {"force_half_width_N": wrench_set.force, "moment_half_width_Nm": wrench_set.moment,
                                "payload_kg": wrench_set.payload, "centre": "gravity G(q)"},
                 "clearance_m": clearance,

@@ -85,7 +85,7 @@ def capacity_margins(robot, A: np.ndarray, centres: np.ndarray, half_widths: np.
     count = A.shape[0]
     margin, closed = np.empty(count), np.zeros(count)
     rows = (subsets if kernel is kernels.hyperplane_margins else complements)(robot.n_wrench, robot.n_cables)
-    kernel(np.ascontiguousarray(A), rows, float(robot.t_min), float(robot.t_max),
+    kernel(np.ascontiguousarray(A), rows, *robot.tension_bounds(),
            np.ascontiguousarray(centres, dtype=float), np.ascontiguousarray(half_widths, dtype=float), margin, closed,
            closure)
     return margin, closed

@@ -7,10 +7,11 @@ cables). Every kernel loops over the poses in compiled code; nothing calls a sol
   cofactors: N_j = (−1)^j det(A without column j); wrench closure iff its entries are all
   nonzero and of one sign.
 - :func:`hyperplane_margins`: any n ≥ m. Hyperplane shifting (Gouttefarde & Bruckmann 2010,
-  Guay et al. 2014): the available wrench set {A t : t_min ≤ t ≤ t_max} is a zonotope whose
-  facets are normal to c = the generalised cross product of m − 1 of A's columns (every
-  (m − 1)-subset, given in ``subsets``); its support in direction ±c is
-  ±c·A t̄ + Σ_i |c·a_i| Δ/2 (t̄ the mid tension, Δ = t_max − t_min). The capacity margin of a
+  Guay et al. 2014): the available wrench set {A t : t_min,i ≤ t_i ≤ t_max,i} = Σ_i a_i
+  [t_min,i, t_max,i] is a zonotope whose facets are normal to c = the generalised cross
+  product of m − 1 of A's columns (every (m − 1)-subset, given in ``subsets``); its support in
+  direction ±c is ±c·A t̄ + Σ_i |c·a_i| Δ_i/2 (t̄_i = (t_min,i + t_max,i)/2 the mid tensions,
+  Δ_i = t_max,i − t_min,i; the bounds come per cable, arrays of n). The capacity margin of a
   box of wrenches (centre w_c, half-widths r) is min over ±c of
   support(±c) − (±c·w_c + Σ_k |c_k| r_k): positive inside (the distance to the boundary),
   negative outside. Wrench closure with n > m + 1: every such c has columns strictly on both
@@ -131,11 +132,11 @@ def null_vector_closure(A, verdict, margin):
 @njit(**_JIT)
 def hyperplane_margins(A, subsets, t_min, t_max, centres, half_widths, margin, closure, want_closure):
     """For each pose p: ``margin[p]`` the capacity margin of the wrench box (``centres[p]``,
-    ``half_widths``) in the available wrench set of tensions [t_min, t_max]; with
+    ``half_widths``) in the available wrench set of tensions [t_min[i], t_max[i]]; with
     ``want_closure`` also ``closure[p]`` the closure margin (see the module docstring). A pose
     with no non-degenerate subset (rank < m − 1) gets −inf for both."""
     count, m, n = A.shape
-    t_mid, spread = 0.5 * (t_min + t_max), 0.5 * (t_max - t_min)
+    t_mid, spread = 0.5 * (t_min + t_max), 0.5 * (t_max - t_min)  # per cable
     work = np.empty((m, m))
     order = np.empty(m, dtype=np.int64)
     normal = np.empty(m)
@@ -164,8 +165,8 @@ def hyperplane_margins(A, subsets, t_min, t_max, centres, half_widths, margin, c
                 s = 0.0
                 for r in range(m):
                     s += normal[r] * A[p, r, i]
-                mid += s * t_mid
-                spread_sum += abs(s) * spread
+                mid += s * t_mid[i]
+                spread_sum += abs(s) * spread[i]
                 if column_norm[i] > 0.0:
                     top = max(top, s / column_norm[i])
                     bottom = min(bottom, s / column_norm[i])
@@ -276,7 +277,7 @@ def null_space_margins(A, complements, t_min, t_max, centres, half_widths, margi
     c = P y with P = (A Aᵀ)⁻¹ A; the projections c·a_i are y_i, zero off C."""
     count, m, n = A.shape
     k = n - m
-    t_mid, spread = 0.5 * (t_min + t_max), 0.5 * (t_max - t_min)
+    t_mid, spread = 0.5 * (t_min + t_max), 0.5 * (t_max - t_min)  # per cable
     work = np.empty((m, n))
     order = np.empty(n, dtype=np.int64)
     N = np.empty((n, k))
@@ -332,8 +333,8 @@ def null_space_margins(A, complements, t_min, t_max, centres, half_widths, margi
             mid, spread_sum, top, bottom = 0.0, 0.0, 0.0, 0.0
             for q in range(k + 1):
                 s = y[q] / c_norm
-                mid += s * t_mid
-                spread_sum += abs(s) * spread
+                mid += s * t_mid[rows[q]]
+                spread_sum += abs(s) * spread[rows[q]]
                 if column_norm[rows[q]] > 0.0:
                     top = max(top, s / column_norm[rows[q]])
                     bottom = min(bottom, s / column_norm[rows[q]])

@@ -115,25 +115,30 @@ def force_closure(A) -> str | None:
 
 
 @_never_refused_on_doubt
-def holds_static_wrench(A, w, t_min: float, t_max: float) -> str | None:
-    """None when some t with t_min ≤ t ≤ t_max gives ``A t = w``, else the reason."""
+def holds_static_wrench(A, w, t_min, t_max) -> str | None:
+    """None when some t with t_min ≤ t ≤ t_max gives ``A t = w``, else the reason; each bound
+    one value for every cable or one per cable (n)."""
     A = np.asarray(A, dtype=float)
     w = np.asarray(w, dtype=float)
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(w))):
         return "the structure matrix or the wrench is not finite"
+    low = np.broadcast_to(np.asarray(t_min, dtype=float), (A.shape[1],))
+    high = np.broadcast_to(np.asarray(t_max, dtype=float), (A.shape[1],))
     scale = max(float(np.abs(w).max(initial=0.0)), 1.0)
     t, *_ = np.linalg.lstsq(A, w, rcond=None)
     direction = positive_null_vector(A)
     if direction is not None:  # the candidate: lift along the positive null vector to t_min
-        t = t + np.max((t_min - t) / direction) * direction
-        if (np.abs(A @ t - w).max() <= 1e-9 * scale and t.min() >= t_min * (1 - 1e-12)
-                and t.max() <= t_max * (1 + 1e-12)):
+        t = t + np.max((low - t) / direction) * direction
+        if (np.abs(A @ t - w).max() <= 1e-9 * scale and np.all(t >= low * (1 - 1e-12))
+                and np.all(t <= high * (1 + 1e-12))):
             return None
     from scipy.optimize import linprog  # only when the candidate does not prove it
 
-    result = linprog(np.ones(A.shape[1]), A_eq=A, b_eq=w, bounds=(t_min, t_max), method="highs")
+    result = linprog(np.ones(A.shape[1]), A_eq=A, b_eq=w, bounds=np.column_stack((low, high)), method="highs")
     if result.status == 2:
-        return f"no tensions within [{t_min:g}, {t_max:g}] N hold it"
+        uniform = np.all(low == low[0]) and np.all(high == high[0])
+        within = f"[{low[0]:g}, {high[0]:g}] N" if uniform else "each cable's [t_min, t_max]"
+        return f"no tensions within {within} hold it"
     return None  # feasible (or HiGHS undecided: not refused on a doubt)
 
 

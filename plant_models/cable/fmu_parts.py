@@ -13,6 +13,8 @@ when the FMU has the parameters:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from plant_models.fmugen import Variable
 
 from .parameters import Drive, ElasticCable
@@ -31,13 +33,19 @@ def drive_parameters(drive: Drive) -> list[Variable]:
     ]
 
 
-def elastic_cable_parameters(cable: ElasticCable, t_min: float) -> list[Variable]:
-    """FMU parameters of the elastic cables, with the pretension t_min held at the initial pose."""
+def elastic_cable_parameters(cable: ElasticCable, t_min: float | Sequence[float]) -> list[Variable]:
+    """FMU parameters of the elastic cables, with the pretension t_min held at the initial pose:
+    one value for every cable (the C reads ``P_t_min``), or a sequence, one per cable (an array
+    parameter ``t_min[1..n]``, read as ``P_t_min(i)``)."""
+    per_cable = not isinstance(t_min, (int, float))
     return [
         Variable("axial_stiffness", "parameter", "tunable", "N", cable.axial_stiffness,
                  "EA; cable stiffness K = EA / free length"),
         Variable("damping_time", "parameter", "tunable", "s", cable.damping_time, "Cable damping D = damping_time * K"),
-        Variable("t_min", "parameter", "fixed", "N", t_min, "Pretension: every cable holds t_min at the initial pose q0"),
+        Variable("t_min", "parameter", "fixed", "N", [float(v) for v in t_min] if per_cable else t_min,
+                 "Pretension: each cable holds its t_min at the initial pose q0" if per_cable
+                 else "Pretension: every cable holds t_min at the initial pose q0",
+                 size=len(t_min) if per_cable else 1),
     ]
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from cdrm_cosim.cable.allocation import AllocationResult, allocate_one_redundancy
+from cdrm_cosim.cable.bounds import collapsed
 from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.families.cdpr import kernels
 from plant_models.families.cdpr.parameters import CdprParameters
@@ -67,6 +68,9 @@ class CdprRobot(CableRobot):
             "translational": ("m", "m/s", "m/s2", "N,N,N,N.m,N.m,N.m"),
         }[self.motion]
         self.cable_names = [f"cable{i}" for i in range(1, self.n_cables + 1)]
+        #: the tension bounds (N): each cable's ``[[cables]]`` t_min / t_max, else ``[tension]``'s;
+        #: one number when every cable has the same, else an array of n (:meth:`tension_bounds`)
+        self.t_min, self.t_max = collapsed(params.tension_minima()), collapsed(params.tension_maxima())
         #: exits D_i (world), attachments b_i (platform frame), unit pulley axes, radii (0: eyelet), rows (m)
         self.exits = np.ascontiguousarray(params.exits())
         self.attachments = np.ascontiguousarray(params.attachments())

@@ -59,7 +59,7 @@ class KntuInternalForce(TensionAllocator):
         super().initialize(t0)
         inputs, robot = self.inputs, self.robot  # final here: the orchestrator has aliased the connected inputs
         self._arguments = (inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"], robot.geometry_rows,
-                           robot.t_min, robot.t_max, self._jacobian_t, self.outputs["tension"], self.outputs["internal"])
+                           *robot.tension_bounds(), self._jacobian_t, self.outputs["tension"], self.outputs["internal"])
 
     def _allocate_step(self, tension: np.ndarray) -> int:
         return kernels.internal_force_into(*self._arguments)

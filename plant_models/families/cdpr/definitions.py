@@ -213,15 +213,16 @@ def _cables(tin: str, lam: str, lamd: str) -> str:
 
 _INIT_FREE_LENGTH = """\
 if (!(P_axial_stiffness > 0.0)) PLANT_ERROR("axial_stiffness must be > 0 (got %g)", P_axial_stiffness);
-if (P_t_min < 0.0) PLANT_ERROR("t_min must be >= 0 (got %g)", P_t_min);
+for (int i = 0; i < NC; ++i)
+    if (!(P_t_min(i) >= 0.0)) PLANT_ERROR("t_min[%d] must be >= 0 (got %g)", i + 1, P_t_min(i));
 {
     const double tin[NC] = {0.0};
 """ + _FRAME.replace("\n", "\n    ").rstrip(" ") + """\
     const int bad = cd_cables(p, tin, NULL, NULL, &s);
     if (bad) PLANT_ERROR("cable %d has no length at x0 (its attachment is at its exit or inside its pulley)", bad);
-    /* t_min = (EA / lam0) (L(x0) - lam0)  ->  lam0 = EA L / (EA + t_min) */
+    /* each cable's own t_min: t_min_i = (EA / lam0_i) (L_i(x0) - lam0_i)  ->  lam0_i = EA L_i / (EA + t_min_i) */
     for (int i = 0; i < NC; ++i)
-        X_cable_free_length0(i) = P_axial_stiffness * s.L[i] / (P_axial_stiffness + P_t_min);
+        X_cable_free_length0(i) = P_axial_stiffness * s.L[i] / (P_axial_stiffness + P_t_min(i));
 }
 """
 
@@ -380,7 +381,7 @@ def winch(params: CdprParameters) -> PlantDefinition:
     """Motor torques in: drives (one per drive of the file, a pair's drive loaded by both
     cables), drums, elastic unilateral cables with pretension."""
     ndrv = len(params.drives())
-    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, params.tension.t_min)
+    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, list(params.tension_minima()))
                  + drive_parameters(params.drive) + [motor_torque_variable(ndrv)] + _disturbance(params)
                  + _outputs(params, False, False) + motor_output_variables(ndrv) + [_drive_tension(params, False)])
     states = _platform_states(params) + [
@@ -416,7 +417,7 @@ def split_platform(params: CdprParameters) -> PlantDefinition:
     """The platform of the split level: elastic cables driven by the drive FMU's payouts (one per drive)."""
     ndrv = len(params.drives())
     fed = ("drive_payout", "drive_payout_velocity")
-    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, params.tension.t_min) + [
+    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, list(params.tension_minima())) + [
         Variable("drive_payout", "input", "continuous", "m", 0.0,
                  "Cable paid out by each drive since the start (free length = lambda0 + payout)", size=ndrv),
         Variable("drive_payout_velocity", "input", "continuous", "m/s", 0.0, "d(drive_payout)/dt", size=ndrv),
@@ -476,7 +477,7 @@ def sag(params: CdprParameters) -> PlantDefinition:
     solution, so a step is a function of the state alone (fmi2SetFMUstate repeats it bit for bit)."""
     ndrv, nc = len(params.drives()), params.n_cables
     rate = RELAXATION / params.plant.internal_step
-    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, params.tension.t_min) + [
+    variables = (_platform_parameters(params) + elastic_cable_parameters(params.cable, list(params.tension_minima())) + [
         Variable("cable_mass_per_length", "parameter", "tunable", "kg/m", params.cable.mass_per_length,
                  "Cable mass per unstretched length; weight w = cable_mass_per_length * |cable_gravity|"),
         Variable("cable_gravity", "parameter", "tunable", "m/s2", _cable_gravity(params),

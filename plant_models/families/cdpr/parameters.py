@@ -15,7 +15,8 @@ pattern:
 Each ``[[cables]]`` entry: ``exit`` (world; an eyelet, or with ``pulley`` the point D where
 the cable arrives at a swivelling pulley along its ``axis``), ``attachment`` (platform
 frame, from P), ``drive`` (1-based; cables naming one drive are wound on one drum: a
-parallel pair). The pulley's geometry is in :func:`pulley_exit`'s docstring.
+parallel pair), ``t_min`` / ``t_max`` (N: the cable's own tension bounds; either left out is
+the ``[tension]`` table's). The pulley's geometry is in :func:`pulley_exit`'s docstring.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from plant_models.cable.parameters import (
+    FORCE_MAX,
     GRAVITY_MAX,
     INERTIA_MAX,
     LENGTH_MAX,
@@ -86,12 +88,15 @@ class Pulley:
 @dataclass(frozen=True)
 class Cable:
     """One cable: frame exit point (m, world), platform attachment (m, platform frame, from
-    P), the 1-based drive that winds it (default: its own), an optional swivelling pulley."""
+    P), the 1-based drive that winds it (default: its own), an optional swivelling pulley, its
+    own tension bounds t_min / t_max (N; default: the file's ``[tension]``)."""
 
     exit: tuple[float, ...] = checked(_dims(2, 3), magnitude(LENGTH_MAX, " m"))
     attachment: tuple[float, ...] = checked(_dims(2, 3), magnitude(LENGTH_MAX, " m"))
     drive: int | None = checked(at_least(1), at_most(1000), default=None)
     pulley: Pulley | None = None
+    t_min: float | None = checked(non_negative, at_most(FORCE_MAX, " N"), default=None)
+    t_max: float | None = checked(positive, at_most(FORCE_MAX, " N"), default=None)
 
 
 @dataclass(frozen=True)
@@ -239,6 +244,14 @@ class CdprParameters:
         """The inertia tensor about the centre of mass (3 × 3, kg·m², platform axes)."""
         return inertia_tensor(self.platform.inertia)
 
+    def tension_minima(self) -> np.ndarray:
+        """Each cable's lower tension bound t_min,i (n, N): its own ``t_min``, else ``[tension] t_min``."""
+        return np.array([self.tension.t_min if c.t_min is None else c.t_min for c in self.cables], dtype=float)
+
+    def tension_maxima(self) -> np.ndarray:
+        """Each cable's upper tension bound t_max,i (n, N): its own ``t_max``, else ``[tension] t_max``."""
+        return np.array([self.tension.t_max if c.t_max is None else c.t_max for c in self.cables], dtype=float)
+
     def drive_of_cable(self) -> tuple[int, ...]:
         """The 0-based drive of each cable."""
         if all(c.drive is None for c in self.cables):
@@ -355,6 +368,13 @@ def parameters_from_table(table: dict, path: Path) -> CdprParameters:
                 raise ConfigError(path, f"cables[{i}].{key}", f"must have {dim} entries for a {platform.motion} robot")
         if c.pulley is not None and math.hypot(*c.pulley.axis) < COINCIDENT:
             raise ConfigError(path, f"cables[{i}].pulley.axis", "must not be zero")
+    for i, (low, high) in enumerate(zip(params.tension_minima(), params.tension_maxima())):
+        if low > high:
+            c = params.cables[i]
+            key = "t_min" if c.t_min is not None else "t_max"
+            other = "" if c.t_min is not None and c.t_max is not None else \
+                f" ({'t_max' if key == 't_min' else 't_min'} from [tension])"
+            raise ConfigError(path, f"cables[{i}].{key}", f"t_min = {low:g} N exceeds t_max = {high:g} N{other}")
     if params.n_cables < 1:
         raise ConfigError(path, "cables", "a robot needs at least one cable")
     needed = params.n_wrench + 1
