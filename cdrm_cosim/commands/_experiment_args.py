@@ -5,11 +5,16 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cdrm_cosim.errors import UsageError
 from cdrm_cosim.experiment import Experiment, load_experiment
+
+#: the shipped experiments (``cdrm-cosim list experiments``), found by name: ``run cdrm8_payload``
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 
 
 def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("experiments", type=Path, nargs="+", metavar="EXPERIMENT", help="experiment file(s) (TOML)")
+    parser.add_argument("experiments", type=Path, nargs="+", metavar="EXPERIMENT",
+                        help="experiment file(s) (TOML), or the name of a shipped one (cdrm-cosim list experiments)")
     parser.add_argument("--fidelity", metavar="LEVEL",
                         help="run every robot plant at this fidelity level, wired as the experiment's "
                              "[variants.LEVEL] declares (cdrm-cosim validate lists the declared levels)")
@@ -17,6 +22,17 @@ def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
 
 
+def experiment_file(given: Path) -> Path:
+    """The file an EXPERIMENT argument names: the path itself, or for a bare name that is no
+    file here (``cdrm8_payload``) the shipped experiment of that name."""
+    if given.exists() or given.suffix or len(given.parts) != 1:
+        return given
+    shipped = EXPERIMENTS_DIR / f"{given.name}.toml"
+    if not shipped.is_file():
+        raise UsageError(f"{given}: no such file, and no shipped experiment of that name (cdrm-cosim list experiments)")
+    return shipped
+
+
 def load_from_arguments(args: argparse.Namespace) -> list[Experiment]:
     """Every experiment of the command line, all validated before any runs."""
-    return [load_experiment(path, args.overrides, args.fidelity) for path in args.experiments]
+    return [load_experiment(experiment_file(path), args.overrides, args.fidelity) for path in args.experiments]

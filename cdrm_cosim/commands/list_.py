@@ -9,13 +9,13 @@ import textwrap
 from pathlib import Path
 
 from cdrm_cosim.blocks import registered_block_types
+from cdrm_cosim.commands._experiment_args import EXPERIMENTS_DIR
 from cdrm_cosim.family import families
 from plant_models.catalog import plant_names
 from plant_models.robot_files import load_robot_file
 
 NAME = "list"
 HELP = "list robot families, robots, plants, block types and experiments"
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 CATEGORIES = ("families", "robots", "plants", "blocks", "experiments")
 
 
