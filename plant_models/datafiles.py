@@ -271,6 +271,9 @@ def _convert(value: Any, tp: Any, file: Path, key: str) -> Any:
         _key_type, item_type = typing.get_args(tp)
         return {name: _convert(item, item_type, file, f"{key}.{name}") for name, item in value.items()}
     if origin is tuple:
+        if isinstance(value, (int, float)) and not isinstance(value, bool):  # K_p = 150 for K_p = [150]
+            raise ConfigError(file, key, f"must be {_type_name(tp)}, got the number {shown(value)}: write "
+                                         f"[{shown(value)}] (a list of one; where a block broadcasts, for every element)")
         if not isinstance(value, list):
             raise ConfigError(file, key, f"must be {_type_name(tp)}, got {type(value).__name__}")
         item_type = typing.get_args(tp)[0]

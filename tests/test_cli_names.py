@@ -46,3 +46,12 @@ def test_report_over_a_folder_reports_every_run_in_it(runs, tmp_path):
     assert cli.main(["report", str(runs), "--out", str(tmp_path / "folder.md")]) == 0
     metrics = json.loads((tmp_path / "folder_metrics.json").read_text())
     assert sorted({m["run"] for m in metrics}) == sorted(NAMES)
+
+
+def test_a_number_for_a_list_is_answered_with_the_form_to_write(tmp_path, capsys):
+    """``--set ...K_p=150`` for a list parameter: one line with the form that works, which runs."""
+    args = ["run", NAMES[1], *SHORT, "--out", str(tmp_path / "gains")]
+    assert cli.main([*args, "--set", "blocks.controller.params.K_p=150"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "blocks.controller.params.K_p" in err and "write [150]" in err
+    assert cli.main([*args, "--set", "blocks.controller.params.K_p=[150]"]) == 0
