@@ -368,3 +368,15 @@ def test_a_member_whose_metrics_overflow_is_diverged_not_complete(tmp_path, capf
     assert table["plant.rms_error"].isna().tolist() == [False, True]
     assert table["plant.max_error"].iloc[1] == pytest.approx(1e300, rel=1e-3)  # finite: kept
     assert "RuntimeWarning" not in capfd.readouterr().err
+
+
+def test_a_list_valued_parameter_is_numeric_columns(tmp_path):
+    """A gain vector swept as lists: sweep.csv gives one numeric column per element, KEY[k]."""
+    path = _sweep_file(tmp_path, '[grid]\n"blocks.smc_controller.params.phi" = [[0.01], [0.03]]\n'
+                                 '"plants.smc.start.mass" = [2.0]\n')
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-figures"]) == 0
+    table = pd.read_csv(tmp_path / "out" / "sweep.csv")
+    assert "blocks.smc_controller.params.phi" not in table.columns
+    assert table["blocks.smc_controller.params.phi[1]"].dtype == float
+    assert table["blocks.smc_controller.params.phi[1]"].tolist() == [0.01, 0.03]
+    assert table["plants.smc.start.mass"].tolist() == [2.0, 2.0]

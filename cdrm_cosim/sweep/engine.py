@@ -223,11 +223,15 @@ def write_tables(spec: SweepSpec, outcome: SweepOutcome, dispatch: dict[str, Any
     metric_columns: list[str] = []
     for result in results:
         metric_columns += [c for c in result.metrics if c not in metric_columns]
+    widths = {p: _list_width([r.member.parameters[p] for r in results]) for p in parameters}
+    headers = [column for p in parameters for column in ([p] if widths[p] is None else
+                                                          [f"{p}[{k}]" for k in range(1, widths[p] + 1)])]
     with open(outcome.out_dir / "sweep.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["member", *parameters, *metric_columns, *TRAILING_COLUMNS])
+        writer.writerow(["member", *headers, *metric_columns, *TRAILING_COLUMNS])
         for result in results:
-            values = [result.member.parameters[p] for p in parameters]
+            values = [v for p in parameters for v in ([result.member.parameters[p]] if widths[p] is None else
+                                                      result.member.parameters[p])]
             metrics = [result.metrics.get(c) for c in metric_columns]
             writer.writerow([result.member.index, *map(_cell, values), *map(_cell, metrics), result.status,
                              _cell(result.wall_time_s)])
@@ -245,6 +249,14 @@ def write_tables(spec: SweepSpec, outcome: SweepOutcome, dispatch: dict[str, Any
     }
     # strict JSON: a non-finite value (a parameter of inf) is null, named in "non_finite"
     (outcome.out_dir / "sweep.json").write_text(strict_json(summary) + "\n")
+
+
+def _list_width(values: list) -> int | None:
+    """n when every value of a parameter is a list of n numbers (a gain vector: sweep.csv
+    gives it n numeric columns ``KEY[1]``…``KEY[n]``), else None (one column)."""
+    lengths = {len(v) if isinstance(v, list) and v and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                          for x in v) else None for v in values}
+    return lengths.pop() if len(lengths) == 1 else None
 
 
 def _cell(value: Any) -> Any:
