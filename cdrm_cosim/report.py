@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import os
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +71,11 @@ class LoopMetrics:
     theta_converged_every_at: float | None = None
     #: s, where this loop's tension metrics start: its converged_at, else the start of the run
     tension_from: float = 0.0
+    #: the smallest capacity margin along the loop's recorded path (a report's, not a sweep's:
+    #: :mod:`cdrm_cosim.workspaces.path_margin`), in ``capacity_margin_unit``, and its time (s)
+    min_capacity_margin: float | None = None
+    capacity_margin_at: float | None = None
+    capacity_margin_unit: str | None = None
 
 
 def _columns(table: pd.DataFrame, signal: str) -> list[str]:
@@ -820,7 +825,7 @@ def write_report(run_dirs: list[Path], out: Path, parallel: bool = False, notes:
         run.notes = list(_loaded_run(run_dir).notes)
         if notes is not None:
             notes.extend(run.notes)
-        loaded.append((run_dir, run, loop_metrics(run_dir), torque_agreement(run_dir)))
+        loaded.append((run_dir, run, _with_path_margins(run, loop_metrics(run_dir)), torque_agreement(run_dir)))
     if not loaded:  # every run lacks a [report] table: refused as a single one is
         _load(run_dirs[0])
     if notes is not None:
@@ -841,6 +846,19 @@ def write_report(run_dirs: list[Path], out: Path, parallel: bool = False, notes:
         if created and figure_dir.is_dir() and not any(figure_dir.iterdir()):
             figure_dir.rmdir()
         raise
+    return out
+
+
+def _with_path_margins(run: _Run, metrics: list[LoopMetrics]) -> list[LoopMetrics]:
+    """Each loop's metrics with the smallest capacity margin along its recorded path, where its
+    pose signal is a robot plant's (:func:`~cdrm_cosim.workspaces.path_margin.path_margin`)."""
+    from cdrm_cosim.workspaces.path_margin import path_margin
+
+    out = []
+    for loop, m in zip(run.report["loops"], metrics):
+        found = path_margin(run.table, run.metadata, loop["joint"])
+        out.append(m if found is None else replace(m, min_capacity_margin=found.minimum,
+                                                   capacity_margin_at=found.time_s, capacity_margin_unit=found.unit))
     return out
 
 
@@ -950,6 +968,17 @@ def _report_text(loaded, figure_dir: Path, out: Path, written: list[Path], paral
                   "| run | loop | steady-state RMS error | max tilt [deg] | time above t_max [s] |", "|---|---|---:|---:|---:|"]
         lines += [f"| {m.run} | {m.label} | {_fmt(m.steady_rms_error, '.3e')} | {_fmt(m.max_tilt_deg, '.4f')} | "
                   f"{_fmt(m.time_above_t_max, '.3f')} |" for m in platform]
+        lines.append("")
+    margins = [m for m in all_metrics if m.min_capacity_margin is not None]
+    if margins:
+        lines += ["Capacity margin along each loop's path: at the recorded poses (at most "
+                  "2000, evenly spaced), the signed distance of the robot's gravity wrench to the boundary of its "
+                  "available wrench set {A(q) t : t_min ≤ t ≤ t_max} (the workspace analysis' wrench-feasible "
+                  "margin, docs/workspace.md); its smallest value and when. Negative: the path passed a pose where "
+                  "the cables cannot hold the robot at rest within their bounds.", "",
+                  "| run | loop | min capacity margin | at [s] |", "|---|---|---:|---:|"]
+        lines += [f"| {m.run} | {m.label} | {m.min_capacity_margin:.4g} {m.capacity_margin_unit} | "
+                  f"{m.capacity_margin_at:.3f} |" for m in margins]
         lines.append("")
     for section in sections:
         lines += section

@@ -1,0 +1,72 @@
+"""The capacity margin along a run's recorded path (``docs/workspace.md``, section "Along a
+run's path"): at every recorded pose of a loop's plant, the signed distance of the gravity
+wrench G(q) to the boundary of the available wrench set {A(q) t : t_min ≤ t ≤ t_max} — the
+``wrench-feasible`` margin of the workspace analysis with no extra wrench box. Its minimum
+says how close the run came to a pose where the cables cannot hold the robot at rest within
+their bounds (negative: it passed through one)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cdrm_cosim.workspaces.analysis import evaluate
+from plant_models.datafiles import ConfigError
+
+#: at most this many recorded poses, evenly spaced, are evaluated per loop
+PATH_SAMPLES = 2000
+
+
+@dataclass(frozen=True)
+class PathMargin:
+    """The smallest capacity margin along one loop's path and where it was."""
+
+    robot: str  # the robot file's name (or path) as the experiment gives it
+    minimum: float  # the robot's force unit (N, or the norm over N and N·m rows)
+    time_s: float  # s, the recorded time of the minimum
+    unit: str  # "N", or e.g. "N, N·m" for a margin over force and moment rows
+
+
+def plant_robot(metadata: dict, signal: str) -> str | None:
+    """The robot (name, or a robot file's path made absolute from the experiment file) of the
+    plant whose block records ``signal`` (``plant.pose``: the ``[plant]`` table; ``adaptive.q``:
+    ``[plants.adaptive]``), from run.json's resolved experiment; None for another block."""
+    block = signal.split(".", 1)[0]
+    resolved = metadata.get("resolved_experiment") or {}
+    plant = resolved.get("plant") if block == "plant" else (resolved.get("plants") or {}).get(block)
+    robot = plant.get("robot") if isinstance(plant, dict) else None
+    if not isinstance(robot, str):
+        return None
+    if robot.endswith(".toml") or "/" in robot:
+        return str((Path(metadata.get("experiment_file") or ".").parent / robot).resolve())
+    return robot
+
+
+def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin | None:
+    """The minimum capacity margin over the rows of ``table`` (results.csv) of the pose
+    ``signal`` (``SIGNAL[1..n_dof]`` columns), or None where the signal is not a robot plant's
+    pose (no robot, another number of columns, no finite row, a robot file no longer there)."""
+    from cdrm_cosim.family import load_model
+
+    robot_name = plant_robot(metadata, signal)
+    if robot_name is None:
+        return None
+    try:
+        robot = load_model(robot_name)
+    except ConfigError:
+        return None
+    columns = [f"{signal}[{k}]" for k in range(1, robot.n_dof + 1)]
+    if not set(columns) <= set(table.columns) or f"{signal}[{robot.n_dof + 1}]" in table.columns:
+        return None
+    rows = table.iloc[::max(1, len(table) // PATH_SAMPLES)]
+    poses = rows[columns].to_numpy(float)
+    finite = np.isfinite(poses).all(axis=1)
+    if not finite.any():
+        return None
+    margin = evaluate(robot, poses[finite], ("wrench-feasible",))["capacity_margin"]
+    worst = int(np.argmin(margin))
+    units = list(dict.fromkeys(u.replace(".", "·") for u in robot.force_unit.split(",")))
+    return PathMargin(robot_name, float(margin[worst]), float(rows["time"].to_numpy()[finite][worst]), ", ".join(units))

@@ -1,0 +1,55 @@
+"""The report's smallest capacity margin along each loop's path, against the margin of every
+recorded pose computed independently: the distance of the gravity wrench to the facets of
+scipy's convex hull of the available wrench set's corners (A t at every corner of the
+tension box), from the per-pose structure matrix and inverse dynamics."""
+
+from __future__ import annotations
+
+import json
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import ConvexHull
+
+from cdrm_cosim import cli
+from cdrm_cosim.family import load_model
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+def hull_margin(A: np.ndarray, wrench: np.ndarray, t_min: float, t_max: float) -> float:
+    corners = np.array(list(product((t_min, t_max), repeat=A.shape[1]))) @ A.T
+    hull = ConvexHull(corners)
+    return float(np.min(-hull.equations[:, -1] - hull.equations[:, :-1] @ wrench))
+
+
+def test_each_loops_smallest_margin_is_that_of_its_worst_recorded_pose(tmp_path):
+    run = tmp_path / "kntu"
+    assert cli.main(["run", str(EXPERIMENTS / "kntu_x_motion.toml"), "--no-figures", "--out", str(run),
+                     "--set", "experiment.duration=0.4"]) == 0
+    assert cli.main(["report", str(run), "--out", str(tmp_path / "report.md")]) == 0
+    reported = {m["label"]: m for m in json.loads((tmp_path / "report_metrics.json").read_text())}
+    metadata = json.loads((run / "run.json").read_text())
+    table = pd.read_csv(run / "results.csv")
+    assert len(table) < 2000  # every recorded pose is evaluated
+    loops = metadata["resolved_experiment"]["report"]["loops"]
+    for loop in loops:
+        block = loop["joint"].split(".")[0]
+        robot = load_model(metadata["resolved_experiment"]["plants"][block]["robot"])
+        zeros = np.zeros(robot.n_dof)
+        poses = table[[f"{loop['joint']}[{k}]" for k in range(1, robot.n_dof + 1)]].to_numpy()
+        margins = [hull_margin(robot.structure_matrix(q), robot.inverse_dynamics(q, zeros, zeros, 0.0),
+                               float(robot.t_min), float(robot.t_max)) for q in poses]
+        worst = int(np.argmin(margins))
+        entry = reported[loop["label"]]
+        assert abs(entry["min_capacity_margin"] - margins[worst]) <= 1e-8 * max(1.0, abs(margins[worst]))
+        assert entry["capacity_margin_at"] == table["time"][worst]
+        assert entry["capacity_margin_unit"] == "N, N·m"
+    text = (tmp_path / "report.md").read_text()
+    assert "| run | loop | min capacity margin | at [s] |" in text
+    for loop in loops:
+        entry = reported[loop["label"]]
+        assert (f"| kntu | {loop['label']} | {entry['min_capacity_margin']:.4g} N, N·m | "
+                f"{entry['capacity_margin_at']:.3f} |") in text
