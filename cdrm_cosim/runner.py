@@ -339,6 +339,16 @@ def provenance(experiment: Experiment, argv: list[str] | None) -> dict:
     }
 
 
+def robot_provenance(robot_source: str | Path, argv: list[str] | None, used_by: str) -> dict:
+    """run.json's provenance keys for an output made from one robot file alone (``workspace``,
+    ``inverse-dynamics``): ``command``, ``host``, ``toolchain`` and ``files.robots`` (the robot
+    file's ``extends`` chain, sha256 each, used by the command ``used_by``)."""
+    return {"command": list(argv) if argv is not None else None, "host": host_description(),
+            "toolchain": toolchain_revision(),
+            "files": {"robots": _file_entries(extends_chain(Path(robot_source), robot_extends_base),
+                                              used_by=[used_by])}}
+
+
 class _StopRequest:
     """While a run goes, SIGINT (Ctrl-C) and SIGTERM only set a flag that the loop checks
     between ticks."""

@@ -266,3 +266,18 @@ def test_an_atomic_write_writes_through_links_and_special_files(tmp_path):
     write_atomic(pipe, b"through")
     reader.join(10)
     assert received == [b"through"] and stat.S_ISFIFO(os.lstat(pipe).st_mode)
+
+
+def test_tensions_json_has_the_provenance_of_run_json(tmp_path):
+    """inverse-dynamics records its command line, host, toolchain and the robot file's hash
+    (through its ``extends`` chain), as run.json does."""
+    from plant_models.robot_files import robot_path
+
+    argv = ["inverse-dynamics", "--robot", "cdrm8", "--duration", "0.2", "--rate", "20", "--out", str(tmp_path / "id")]
+    assert cli.main(argv) == 0
+    metadata = _strict((tmp_path / "id" / "tensions.json").read_text())
+    assert metadata["command"] == ["cdrm-cosim", *argv] and metadata["tool"] == "inverse-dynamics"
+    assert metadata["host"]["python"] and "toolchain" in metadata
+    robot_file = Path(robot_path("cdrm8"))
+    assert [(Path(f["path"]).resolve(), f["sha256"], f["used_by"]) for f in metadata["files"]["robots"]] == [
+        (robot_file.resolve(), _sha(robot_file), ["inverse-dynamics"])]

@@ -3,7 +3,8 @@ CDRM Wang et al.'s Fig. 9): inverse dynamics, the structure matrix with cable fr
 tension allocation at every sample.
 
 Writes OUT/tensions.csv (time in s, the required generalised forces, cable tensions in N),
-OUT/tensions.json (units, robot, allocation status, infeasible samples, wall time) and
+OUT/tensions.json (units, robot, allocation status, infeasible samples, wall time, and the
+provenance keys of run.json: command, host, toolchain, the robot file's hashes) and
 OUT/tensions.png (the tensions along the motion, one panel per joint's cables, with the t_min
 line: the paper's Fig. 9).
 """
@@ -11,6 +12,7 @@ line: the paper's Fig. 9).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -22,6 +24,7 @@ from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import load_model
 from cdrm_cosim.results import CsvStream, strict_json
+from cdrm_cosim.runner import robot_provenance
 
 NAME = "inverse-dynamics"
 HELP = "tensions along the robot file's reference motion (CDRM: Wang et al. Fig. 9)"
@@ -80,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     low, high = robot.tension_bounds()
     metadata = {
-        "command": NAME,
+        "tool": NAME,
         "package_version": __version__,
         "robot": robot.name,
         "robot_file": str(robot.source),
@@ -101,6 +104,8 @@ def run(args: argparse.Namespace) -> int:
         "first_infeasible": infeasible[:20],
         "wall_time_s": wall,
         "microseconds_per_sample": 1e6 * wall / n_samples,
+        # the provenance keys of run.json: command line, host, toolchain, the robot file's hashes
+        **robot_provenance(robot.source, getattr(args, "argv", None) or sys.argv, NAME),
     }
     if not (np.all(low == low[0]) and np.all(high == high[0])):
         metadata["t_min_per_cable_N"], metadata["t_max_per_cable_N"] = low.tolist(), high.tolist()

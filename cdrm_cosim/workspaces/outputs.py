@@ -28,19 +28,11 @@ def units(robot, table: pd.DataFrame) -> dict[str, str]:
     return found
 
 
-def provenance(robot, argv: list[str] | None) -> dict:
-    """run.json's provenance keys for the robot file alone: command, host, toolchain, files."""
-    from cdrm_cosim.runner import _file_entries, extends_chain, host_description, toolchain_revision
-    from plant_models.robot_files import _resolve_base
-
-    return {"command": list(argv) if argv is not None else None, "host": host_description(),
-            "toolchain": toolchain_revision(),
-            "files": {"robots": _file_entries(extends_chain(Path(robot.source), _resolve_base), used_by=["workspace"])}}
-
-
 def summary(robot, table: pd.DataFrame, grid, settings: dict, dispatch: dict, argv: list[str] | None) -> dict:
     """workspace.json: per criterion the poses passing, and for a grid the grid points passing
     at every orientation, their volume (cell × count), fraction and bounding box."""
+    from cdrm_cosim.runner import robot_provenance
+
     criteria = {}
     for criterion, (verdict, margin) in VERDICTS.items():
         if verdict not in table.columns:
@@ -58,7 +50,7 @@ def summary(robot, table: pd.DataFrame, grid, settings: dict, dispatch: dict, ar
                                            for n in names}})
         criteria[criterion] = entry
     return {"robot": robot.name, "robot_file": str(robot.source), "criteria": criteria, "settings": settings,
-            "units": units(robot, table), "dispatch": dispatch, **provenance(robot, argv)}
+            "units": units(robot, table), "dispatch": dispatch, **robot_provenance(robot.source, argv, "workspace")}
 
 
 def write(out_dir: Path, robot, table: pd.DataFrame, info: dict) -> None:
