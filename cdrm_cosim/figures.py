@@ -303,6 +303,12 @@ def pretty_unit(unit: str) -> str:
     return re.sub(r"(?<=[^\s\d])\.(?=[A-Za-z])", "·", unit)
 
 
+def pretty_units(units: str) -> str:
+    """A comma-separated unit list (a model's ``N,N,N.m``) as its distinct units, pretty:
+    ``N, N·m``."""
+    return ", ".join(dict.fromkeys(pretty_unit(unit.strip()) for unit in units.split(",")))
+
+
 def pretty_name(name: str) -> str:
     """A coordinate's name in its own terms: ``phi_G`` as φ_G, ``theta_x`` as θ_x (spelt-out Greek
     letters at the start of a name or after an underscore)."""

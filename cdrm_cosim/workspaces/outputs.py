@@ -70,6 +70,10 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from cdrm_cosim.figures import pretty_name, pretty_units
+
+    column_units = units(robot, table)
+    label = lambda name: f"{pretty_name(name)} [{pretty_units(column_units[name])}]"  # noqa: E731
     written = []
     names = list(grid.ranges)
     axes_values = grid.axes()
@@ -87,8 +91,8 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
             if len(names) == 1:
                 panel.plot(axes_values[names[0]], field)
                 panel.axhline(0.0, color="k", lw=0.8)
-                panel.set_xlabel(names[0])
-                panel.set_ylabel(margin)
+                panel.set_xlabel(label(names[0]))
+                panel.set_ylabel(label(margin))
                 continue
             values = field if index is None else field[:, :, index]
             x, y = axes_values[names[0]], axes_values[names[1]]
@@ -96,7 +100,7 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
                                      shading="nearest")
             if np.nanmin(values) < 0 < np.nanmax(values) and min(values.shape) > 1:
                 panel.contour(x, y, values.T, levels=[0.0], colors="k", linewidths=1.0)
-            fig.colorbar(image, ax=panel, label=margin)
+            fig.colorbar(image, ax=panel, label=label(margin))
             _draw_robot(panel, robot, grid, names)
             if path is not None and index is None:
                 panel.plot(path[names[0]], path[names[1]], color="b", lw=1.2, label="run path")
@@ -105,8 +109,9 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
                     panel.scatter(low[names[0]], low[names[1]], color="m", s=8, zorder=5,
                                   label=f"{margin} < {threshold:g}")
                 panel.legend(loc="best", fontsize=7)
-            title = criterion if index is None else f"{criterion}, {names[2]} = {axes_values[names[2]][index]:.4g}"
-            panel.set(title=title, xlabel=names[0], ylabel=names[1])
+            title = criterion if index is None else (f"{criterion}, {pretty_name(names[2])} = "
+                                                     f"{axes_values[names[2]][index]:.4g}")
+            panel.set(title=title, xlabel=label(names[0]), ylabel=label(names[1]))
             panel.set_aspect("equal", adjustable="box")
         fig.suptitle(f"{robot.name}: {criterion} (lowest margin over {grid.orientation_count} orientation(s))", fontsize=9)
         fig.tight_layout()

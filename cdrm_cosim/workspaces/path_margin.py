@@ -50,6 +50,7 @@ def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin 
     ``signal`` (``SIGNAL[1..n_dof]`` columns), or None where the signal is not a robot plant's
     pose (no robot, another number of columns, no finite row, a robot file no longer there)."""
     from cdrm_cosim.family import load_model
+    from cdrm_cosim.figures import pretty_units
 
     robot_name = plant_robot(metadata, signal)
     if robot_name is None:
@@ -68,5 +69,5 @@ def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin 
         return None
     margin = evaluate(robot, poses[finite], ("wrench-feasible",))["capacity_margin"]
     worst = int(np.argmin(margin))
-    units = list(dict.fromkeys(u.replace(".", "·") for u in robot.force_unit.split(",")))
-    return PathMargin(robot_name, float(margin[worst]), float(rows["time"].to_numpy()[finite][worst]), ", ".join(units))
+    return PathMargin(robot_name, float(margin[worst]), float(rows["time"].to_numpy()[finite][worst]),
+                      pretty_units(robot.force_unit))
