@@ -375,10 +375,13 @@ def test_a_signal_inside_a_class_body_is_still_the_signal(monkeypatch, capsys, s
         type("Record", (), {"kwargs": Field()})
 
     monkeypatch.setattr("cdrm_cosim.commands.load", load)
+    # what the process had before (Python's default, or SIG_IGN for a suite started in the
+    # background of a shell without job control, as `cmd &` in a script is)
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert cli.main(["list"]) == code
     err = capsys.readouterr().err
     assert err.strip() in ("interrupted", "terminated (SIGTERM)") and "\n" not in err.strip()
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before  # handlers restored
 
 
 @pytest.mark.parametrize("args", [["list"], ["validate", EXPERIMENTS / "pid_mass_spring.toml"], ["--help"]])
