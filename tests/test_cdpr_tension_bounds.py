@@ -7,15 +7,15 @@ for every cable (the first cable's, or ``[tension]``'s) anywhere fails here."""
 
 from __future__ import annotations
 
-from itertools import combinations, product
+from itertools import product
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmu_slave import Slave
+from margins import hull_margin, lp_margin
 from scipy.linalg import null_space
 from scipy.optimize import linprog, minimize
-from scipy.spatial import ConvexHull
 
 from cdrm_cosim import cli
 from cdrm_cosim.cable.allocation import allocate_lp, allocate_one_redundancy, allocate_qp
@@ -238,29 +238,6 @@ def test_allocator_block_clips_each_cable_to_its_own_bounds(files, planar):
 
 
 # --- workspace ---------------------------------------------------------------------------------
-def _hull_margin(A, centre, half, low, high):
-    """The box's distance to the boundary of conv{A t : t_i ∈ {t_min,i, t_max,i}} from scipy's
-    hull (negative outside): min over the hull's facets of offset − the box's support."""
-    corners = np.array(list(product(*zip(low, high)))) @ A.T
-    hull = ConvexHull(corners)
-    normals, offsets = hull.equations[:, :-1], -hull.equations[:, -1]
-    return float(np.min(offsets - normals @ centre - np.abs(normals) @ half))
-
-
-def _lp_margin(A, centre, half, low, high):
-    """min over ±c (unit normals of every m − 1 columns, by the SVD) of linprog's support − the box's."""
-    m, n = A.shape
-    best = np.inf
-    for subset in combinations(range(n), m - 1):
-        basis = null_space(A[:, subset].T)
-        if basis.shape[1] != 1:
-            continue
-        for c in (basis[:, 0], -basis[:, 0]):
-            res = linprog(-(c @ A), bounds=list(zip(low, high)), method="highs")
-            best = min(best, -res.fun - (c @ centre + np.abs(c) @ half))
-    return best
-
-
 def test_planar_capacity_margin_is_the_hull_margin_of_each_cables_range(planar):
     rng = np.random.default_rng(8)
     poses = np.column_stack((rng.uniform(-0.25, 0.25, 12), rng.uniform(-0.25, 0.25, 12), rng.uniform(-0.3, 0.3, 12)))
@@ -269,13 +246,13 @@ def test_planar_capacity_margin_is_the_hull_margin_of_each_cables_range(planar):
     half = WrenchSet(force=3.0, moment=0.1).half_widths(planar)
     other, _ = capacity_margins(planar, A_all, G_all, half, kernel=kernels.hyperplane_margins)
     for k in range(len(poses)):
-        expected = _hull_margin(A_all[k], G_all[k], half, *PLANAR_BOUNDS)
+        expected = hull_margin(A_all[k], G_all[k], half, *PLANAR_BOUNDS)
         assert columns["capacity_margin"][k] == pytest.approx(expected, abs=1e-8)
         assert other[k] == pytest.approx(expected, abs=1e-8)
-        assert columns["static_margin"][k] == pytest.approx(_hull_margin(A_all[k], G_all[k], 0 * half, *PLANAR_BOUNDS),
+        assert columns["static_margin"][k] == pytest.approx(hull_margin(A_all[k], G_all[k], 0 * half, *PLANAR_BOUNDS),
                                                            abs=1e-8)
     # with the uniform [5, 200] the margins differ: cable 3's range is what is measured
-    uniform = [_hull_margin(A_all[k], G_all[k], half, [5.0] * 4, [200.0] * 4) for k in range(len(poses))]
+    uniform = [hull_margin(A_all[k], G_all[k], half, [5.0] * 4, [200.0] * 4) for k in range(len(poses))]
     assert np.abs(np.array(uniform) - columns["capacity_margin"]).min() > 1.0
 
 
@@ -287,7 +264,7 @@ def test_spatial_capacity_margin_is_the_lp_margin_of_each_cables_range(spatial):
     A_all, G_all = spatial.structure_matrices(poses), spatial.gravity_forces(poses)
     half = wrench_set.half_widths(spatial)
     for k in range(len(poses)):
-        expected = _lp_margin(A_all[k], G_all[k], half, SPATIAL_LOW, SPATIAL_HIGH)
+        expected = lp_margin(A_all[k], G_all[k], half, SPATIAL_LOW, SPATIAL_HIGH)
         assert columns["capacity_margin"][k] == pytest.approx(expected, rel=1e-7, abs=1e-6)
 
 

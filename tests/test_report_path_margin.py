@@ -6,23 +6,16 @@ tension box), from the per-pose structure matrix and inverse dynamics."""
 from __future__ import annotations
 
 import json
-from itertools import product
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import ConvexHull
+from margins import hull_margin
 
 from cdrm_cosim import cli
 from cdrm_cosim.family import load_model
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-
-
-def hull_margin(A: np.ndarray, wrench: np.ndarray, t_min: float, t_max: float) -> float:
-    corners = np.array(list(product((t_min, t_max), repeat=A.shape[1]))) @ A.T
-    hull = ConvexHull(corners)
-    return float(np.min(-hull.equations[:, -1] - hull.equations[:, :-1] @ wrench))
 
 
 def test_each_loops_smallest_margin_is_that_of_its_worst_recorded_pose(tmp_path):
@@ -41,7 +34,7 @@ def test_each_loops_smallest_margin_is_that_of_its_worst_recorded_pose(tmp_path)
         zeros = np.zeros(robot.n_dof)
         poses = table[[f"{loop['joint']}[{k}]" for k in range(1, robot.n_dof + 1)]].to_numpy()
         margins = [hull_margin(robot.structure_matrix(q), robot.inverse_dynamics(q, zeros, zeros, 0.0),
-                               float(robot.t_min), float(robot.t_max)) for q in poses]
+                               np.zeros(robot.n_wrench), robot.t_min, robot.t_max) for q in poses]
         worst = int(np.argmin(margins))
         entry = reported[loop["label"]]
         assert abs(entry["min_capacity_margin"] - margins[worst]) <= 1e-8 * max(1.0, abs(margins[worst]))

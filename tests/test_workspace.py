@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import json
 from itertools import combinations, product
-from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.linalg import null_space
+from margins import hull_margin, lp_margin
 from scipy.optimize import linprog
-from scipy.spatial import ConvexHull
 
 from cdrm_cosim.family import load_model
 from cdrm_cosim.workspaces.analysis import WrenchSet, evaluate
@@ -63,30 +61,6 @@ def box_vertices(centre: np.ndarray, half: np.ndarray) -> np.ndarray:
         w[live] += np.array(signs) * half[live]
         out.append(w)
     return np.array(out)
-
-
-def lp_margin(A: np.ndarray, centre: np.ndarray, half: np.ndarray, t_min: float, t_max: float) -> float:
-    """min over ±c of support_W(c) − support_box(c), c the unit normal of every m − 1 columns
-    (by the SVD), support_W by linprog."""
-    m, n = A.shape
-    best = np.inf
-    for subset in combinations(range(n), m - 1):
-        basis = null_space(A[:, subset].T)
-        if basis.shape[1] != 1:
-            continue
-        for c in (basis[:, 0], -basis[:, 0]):
-            res = linprog(-(c @ A), bounds=(t_min, t_max), method="highs")
-            best = min(best, -res.fun - (c @ centre + np.abs(c) @ half))
-    return best
-
-
-def hull_margin(A: np.ndarray, centre: np.ndarray, half: np.ndarray, t_min: float, t_max: float) -> float:
-    """The distance of the box to the boundary of the available wrench set from scipy's
-    convex hull of its vertices (A t at every corner of the tension box)."""
-    corners = np.array(list(product((t_min, t_max), repeat=A.shape[1]))) @ A.T
-    hull = ConvexHull(corners)
-    normals, offsets = hull.equations[:, :-1], hull.equations[:, -1]
-    return float(np.min(-offsets - normals @ centre - np.abs(normals) @ half))
 
 
 def check_verdicts(name: str, count: int) -> dict:
