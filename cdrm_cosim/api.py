@@ -118,16 +118,16 @@ def run(experiment: str | Path, set: dict[str, Any] | None = None, fidelity: str
 
 def sweep(sweep_file: str | Path, out: str | Path | None = None, workers: int | None = None,
           scheduler: str | None = None, resume: bool = False, figures: bool = True,
-          max_members: int | None = None) -> Sweep:
-    """Run a sweep file (default output ``sweeps/<sweep name>``) and return the sweep; a sweep
-    of more than ``max_members`` members (default
-    :data:`~cdrm_cosim.sweep.spec.MAX_MEMBERS`) is refused before any member is made."""
-    from cdrm_cosim.results import inside
+          max_members: int | None = None, set: dict[str, Any] | None = None) -> Sweep:  # noqa: A002
+    """Run a sweep file (default output ``runs/sweeps/<sweep name>``) and return the sweep; a
+    sweep of more than ``max_members`` members (default
+    :data:`~cdrm_cosim.sweep.spec.MAX_MEMBERS`) is refused before any member is made. ``set``
+    overrides experiment values of every member, as ``run()``'s does."""
     from cdrm_cosim.sweep.engine import run_sweep
-    from cdrm_cosim.sweep.spec import MAX_MEMBERS, load_sweep
+    from cdrm_cosim.sweep.spec import MAX_MEMBERS, default_out, load_sweep
 
-    spec = load_sweep(sweep_file)
-    out_dir = Path(out) if out is not None else inside(Path("sweeps"), spec.sweep.name, "sweep name")
+    spec = load_sweep(sweep_file, _overrides(set))
+    out_dir = Path(out) if out is not None else default_out(spec)
     outcome = run_sweep(spec, out_dir, workers, scheduler, resume, max_members=MAX_MEMBERS if max_members is None else max_members)
     if figures:
         from cdrm_cosim.sweep.figures import plot_sweep

@@ -64,7 +64,7 @@ def test_comma_keys_share_one_value(tmp_path):
 
 @pytest.mark.parametrize("name", ["../escape", "/tmp/abs", "a/b", "..", ""])
 def test_a_sweep_name_is_one_plain_name(tmp_path, capsys, name):
-    """The name makes the default folder sweeps/NAME: nothing that leaves it."""
+    """The name makes the default folder runs/sweeps/NAME: nothing that leaves it."""
     path = tmp_path / "bad.toml"
     path.write_text(f'[sweep]\nname = "{name}"\nexperiment = "{EXPERIMENT}"\n[grid]\n"a.b" = [1]\n')
     with pytest.raises(ConfigError) as err:
@@ -370,12 +370,18 @@ def test_a_member_whose_metrics_overflow_is_diverged_not_complete(tmp_path, capf
     assert "RuntimeWarning" not in capfd.readouterr().err
 
 
-def test_a_list_valued_parameter_is_numeric_columns(tmp_path):
-    """A gain vector swept as lists: sweep.csv gives one numeric column per element, KEY[k]."""
+def test_a_list_valued_parameter_is_numeric_columns_set_and_default_folder(tmp_path, monkeypatch):
+    """A gain vector swept as lists: sweep.csv gives one numeric column per element, KEY[k];
+    ``--set`` reaches every member after the file's ``set``; the default folder is
+    runs/sweeps/NAME of the working directory."""
     path = _sweep_file(tmp_path, '[grid]\n"blocks.smc_controller.params.phi" = [[0.01], [0.03]]\n'
-                                 '"plants.smc.start.mass" = [2.0]\n')
-    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1", "--no-figures"]) == 0
-    table = pd.read_csv(tmp_path / "out" / "sweep.csv")
+                                 '"plants.smc.start.mass" = [2.0]\n', name="gains")
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["sweep", str(path), "--set", "experiment.duration=0.1", "--workers", "1", "--no-figures"]) == 0
+    out = tmp_path / "runs" / "sweeps" / "gains"
+    for member in ("member_0000", "member_0001"):  # the file says 0.2 s, --set 0.1 s
+        assert pd.read_csv(out / "members" / member / "results.csv")["time"].iloc[-1] == pytest.approx(0.1)
+    table = pd.read_csv(out / "sweep.csv")
     assert "blocks.smc_controller.params.phi" not in table.columns
     assert table["blocks.smc_controller.params.phi[1]"].dtype == float
     assert table["blocks.smc_controller.params.phi[1]"].tolist() == [0.01, 0.03]

@@ -22,7 +22,11 @@ HELP = "run a parameter sweep or Monte Carlo study on Dask"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", type=Path, metavar="SWEEP", help="sweep file (TOML)")
-    parser.add_argument("--out", type=Path, help="output directory (default sweeps/<sweep name>)")
+    parser.add_argument("--out", type=Path, help="output directory (default runs/sweeps/<sweep name>, beside runs' "
+                                                 "default runs/<experiment name>)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override an experiment value of every member, e.g. --set experiment.duration=1.0 "
+                             "(repeatable; before each member's varied values)")
     parser.add_argument("--workers", type=int, help="local cluster worker processes (default 2)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://host:8786")
     parser.add_argument("--resume", action="store_true", help="skip members whose run.json says complete")
@@ -32,10 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdrm_cosim.results import inside
     from cdrm_cosim.sweep.engine import DIVERGED, run_sweep
     from cdrm_cosim.sweep.figures import plot_sweep
-    from cdrm_cosim.sweep.spec import load_sweep
+    from cdrm_cosim.sweep.spec import default_out, load_sweep
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers: must be >= 1, got {args.workers}")
@@ -43,9 +46,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--workers: the scheduler's cluster decides its workers; give one of --workers, --scheduler")
     if args.max_members < 1:
         raise UsageError(f"--max-members: must be >= 1, got {args.max_members}")
-    spec = load_sweep(args.sweep)
+    spec = load_sweep(args.sweep, args.overrides)
     count = spec.check_member_count(args.max_members)
-    out = args.out or inside(Path("sweeps"), spec.sweep.name, "sweep name")
+    out = args.out or default_out(spec)
     print(f"sweep {spec.sweep.name}: {count} members of {spec.experiment_path.name}", flush=True)
 
     finished: list[float] = []  # when each member run by this command ended (perf_counter)

@@ -1,7 +1,7 @@
 """Sweep files (TOML, data only): a base experiment, what varies, what to collect.
 
     [sweep]
-    name = "cdrm8_robustness"          # output under sweeps/NAME unless --out
+    name = "cdrm8_robustness"          # output under runs/sweeps/NAME unless --out
     experiment = "../experiments/cdrm8_adaptive_vs_pid.toml"   # relative to this file
     fidelity = "motor-cable"           # optional: the plant level of every member
     set = ["experiment.duration=5.0"]  # optional: fixed overrides of every member (--set syntax)
@@ -26,6 +26,8 @@ member is made, after every key has been checked.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import itertools
 import json
@@ -52,7 +54,7 @@ _KEY_PART = re.compile(r"[A-Za-z0-9_\-\[\]]+")
 
 @dataclass(frozen=True)
 class SweepSection:
-    #: names the default output folder ``sweeps/NAME``: one plain name (no path, no ``..``)
+    #: names the default output folder ``runs/sweeps/NAME``: one plain name (no path, no ``..``)
     name: str = checked(valid_name)
     experiment: str
     fidelity: str | None = None
@@ -150,9 +152,19 @@ def toml_value(value: Any) -> str:
     raise TypeError(f"no TOML form for {value!r}")
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
+def default_out(spec: "SweepSpec") -> Path:
+    """A sweep's output folder when none is given: ``runs/sweeps/<sweep name>`` (beside a
+    run's ``runs/<experiment name>``, never inside the source tree's ``sweeps/``)."""
+    from cdrm_cosim.results import inside
+
+    return inside(Path("runs") / "sweeps", spec.sweep.name, "sweep name")
+
+
+def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> SweepSpec:
     """Read and check a sweep file; a one-line ConfigError on any problem (the members'
-    experiment is checked by loading it, see :func:`cdrm_cosim.sweep.engine.check_sweep`)."""
+    experiment is checked by loading it, see :func:`cdrm_cosim.sweep.engine.check_sweep`).
+    ``overrides`` (``--set KEY=VALUE``) join the file's ``set``: every member gets them,
+    before its own varied values."""
     path = Path(path)
     table = read_toml(path)
     for key in table:
@@ -182,6 +194,8 @@ def load_sweep(path: str | Path) -> SweepSpec:
     if not grid and not random:
         raise ConfigError(path, "grid", "a sweep needs a [grid] or a [random] table")
     _check_keys(path, [("grid", key) for key in grid] + [("random", key) for key in random])
+    if overrides:
+        section = dataclasses.replace(section, set=tuple(section.set) + tuple(overrides))
     return SweepSpec(path, section, grid, random)
 
 
