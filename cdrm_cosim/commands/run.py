@@ -25,6 +25,7 @@ from cdrm_cosim.errors import UsageError
 from cdrm_cosim.limits import resolve_limits
 from cdrm_cosim.parallel_parts import parse_jobs
 from cdrm_cosim.runner import check_columns, prepare_run_directory, remove_files, run_directory, run_experiment
+from cdrm_cosim.start_note import note_if_slow
 
 NAME = "run"
 HELP = "run an experiment file"
@@ -97,8 +98,13 @@ def plot_run(out_dir: Path) -> list[Path]:
     return plot(out_dir)
 
 
+#: said on a terminal when loading takes more than a moment (a cold first run)
+PREPARING = ("preparing the run: building plant FMUs and compiling kernels where this machine has not yet "
+             "(the first run takes up to a minute; later runs reuse them)")
+
+
 def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int:
-    with paused():  # loading: no collections while the experiments' objects pile up
+    with paused(), note_if_slow(PREPARING):  # loading: no collections while the experiments' objects pile up
         plan = _plan(args)
         freeze_for_forks()  # then collected once; the parts' and the figures' processes scan only their own
     exit_code, run_dirs = 0, []
