@@ -971,8 +971,8 @@ def _report_text(loaded, figure_dir: Path, out: Path, written: list[Path], paral
         lines.append("")
     margins = [m for m in all_metrics if m.min_capacity_margin is not None]
     if margins:
-        lines += ["Capacity margin along each loop's path: at the recorded poses (at most "
-                  "2000, evenly spaced), the signed distance of the robot's gravity wrench to the boundary of its "
+        lines += ["Capacity margin along each loop's path: at the recorded poses (about 200 evenly spaced, "
+                  "then every one around the smallest), the signed distance of the robot's gravity wrench to the boundary of its "
                   "available wrench set {A(q) t : t_min ≤ t ≤ t_max} (the workspace analysis' wrench-feasible "
                   "margin, docs/workspace.md); its smallest value and when. Negative: the path passed a pose where "
                   "the cables cannot hold the robot at rest within their bounds.", "",

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 from margins import hull_margin
 
 from cdrm_cosim import cli
@@ -46,3 +47,25 @@ def test_each_loops_smallest_margin_is_that_of_its_worst_recorded_pose(tmp_path)
         entry = reported[loop["label"]]
         assert (f"| kntu | {loop['label']} | {entry['min_capacity_margin']:.4g} N, N·m | "
                 f"{entry['capacity_margin_at']:.3f} |") in text
+
+
+def test_the_two_pass_search_finds_a_valley_between_its_coarse_samples():
+    """A 2001-row KNTU path whose margin dips into a valley centred between two coarse samples:
+    the smallest margin and its time are those of every row's margin from the hull."""
+    from cdrm_cosim.workspaces.path_margin import PATH_SAMPLES, path_margin
+
+    rows = 2001
+    time = np.arange(rows) * 1e-3
+    centre = 1005  # between the coarse samples (every 11th row)
+    assert centre % -(-rows // PATH_SAMPLES) != 0
+    y = -0.1 + 0.45 * np.exp(-0.5 * ((np.arange(rows) - centre) / 25.0) ** 2)  # up towards the top edge
+    poses = np.column_stack([np.linspace(-0.2, 0.2, rows), y, np.zeros(rows)])
+    table = pd.DataFrame({"time": time, **{f"plant.pose[{k + 1}]": poses[:, k] for k in range(3)}})
+    found = path_margin(table, {"resolved_experiment": {"plant": {"robot": "kntu"}}}, "plant.pose")
+    robot = load_model("kntu")
+    zeros = np.zeros(3)
+    margins = [hull_margin(robot.structure_matrix(q), robot.inverse_dynamics(q, zeros, zeros, 0.0), zeros,
+                           robot.t_min, robot.t_max) for q in poses]
+    worst = int(np.argmin(margins))
+    assert abs(worst - centre) < 25 and worst % 11 != 0  # the valley's floor lies off the coarse grid
+    assert found.minimum == pytest.approx(margins[worst], abs=1e-8) and found.time_s == time[worst]

@@ -3,7 +3,12 @@ run's path"): at every recorded pose of a loop's plant, the signed distance of t
 wrench G(q) to the boundary of the available wrench set {A(q) t : t_min ≤ t ≤ t_max} — the
 ``wrench-feasible`` margin of the workspace analysis with no extra wrench box. Its minimum
 says how close the run came to a pose where the cables cannot hold the robot at rest within
-their bounds (negative: it passed through one)."""
+their bounds (negative: it passed through one).
+
+The minimum is searched in two passes (a CDRM pose costs about 1 ms): about
+:data:`PATH_SAMPLES` recorded poses evenly spaced, then every recorded pose between the
+coarse neighbours of its :data:`REFINED_MINIMA` smallest values; a dip narrower than the
+coarse spacing elsewhere on the path can be missed."""
 
 from __future__ import annotations
 
@@ -16,8 +21,10 @@ import pandas as pd
 from cdrm_cosim.workspaces.analysis import evaluate
 from plant_models.datafiles import ConfigError
 
-#: at most this many recorded poses, evenly spaced, are evaluated per loop
-PATH_SAMPLES = 2000
+#: the coarse pass: about this many recorded poses, evenly spaced, per loop
+PATH_SAMPLES = 200
+#: the refined pass: every recorded pose around this many of the coarse pass's smallest margins
+REFINED_MINIMA = 3
 
 
 @dataclass(frozen=True)
@@ -62,12 +69,22 @@ def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin 
     columns = [f"{signal}[{k}]" for k in range(1, robot.n_dof + 1)]
     if not set(columns) <= set(table.columns) or f"{signal}[{robot.n_dof + 1}]" in table.columns:
         return None
-    rows = table.iloc[::max(1, len(table) // PATH_SAMPLES)]
-    poses = rows[columns].to_numpy(float)
-    finite = np.isfinite(poses).all(axis=1)
-    if not finite.any():
+    poses = table[columns].to_numpy(float)
+    finite = np.flatnonzero(np.isfinite(poses).all(axis=1))
+    if not finite.size:
         return None
-    margin = evaluate(robot, poses[finite], ("wrench-feasible",))["capacity_margin"]
+    margin = np.full(len(poses), np.inf)
+
+    def evaluate_rows(rows: np.ndarray) -> None:
+        rows = rows[np.isinf(margin[rows])]
+        if rows.size:
+            margin[rows] = evaluate(robot, poses[rows], ("wrench-feasible",))["capacity_margin"]
+
+    every = max(1, -(-finite.size // PATH_SAMPLES))
+    coarse = finite[::every]
+    evaluate_rows(coarse)
+    for position in np.argsort(margin[coarse])[:REFINED_MINIMA]:  # every row between its coarse neighbours
+        evaluate_rows(finite[max(0, position * every - every + 1):position * every + every])
     worst = int(np.argmin(margin))
-    return PathMargin(robot_name, float(margin[worst]), float(rows["time"].to_numpy()[finite][worst]),
+    return PathMargin(robot_name, float(margin[worst]), float(table["time"].to_numpy()[worst]),
                       pretty_units(robot.force_unit))
