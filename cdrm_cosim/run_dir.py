@@ -81,12 +81,17 @@ def _cut_short(text: str, err: json.JSONDecodeError) -> bool:
     return not rest.strip() or _PARTIAL_LITERAL.fullmatch(rest) is not None
 
 
+def looks_like_run(directory: Path) -> bool:
+    """Whether ``directory`` holds a run's files (results.csv or run.json, even dangling links)."""
+    return any((directory / name).exists() or (directory / name).is_symlink() for name in (METADATA, RESULTS))
+
+
 def read_run_json(run_dir: Path | str) -> dict:
     """``run_dir/run.json`` parsed and checked: a JSON object whose keys that the commands read
     have their types (:func:`check_run_json`); a :class:`RunDirectoryError` otherwise."""
     run_dir = check_run_directory(run_dir)
     path = run_dir / METADATA
-    if not any((run_dir / name).exists() or (run_dir / name).is_symlink() for name in (METADATA, RESULTS)):
+    if not looks_like_run(run_dir):
         raise RunDirectoryError(f"{run_dir}: not a run directory (neither {RESULTS} nor {METADATA} in it)")
     data = _read_bytes(path, "a run writes it before its first row")
     if not data.strip():

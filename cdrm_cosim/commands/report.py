@@ -10,6 +10,7 @@ from pathlib import Path
 
 from cdrm_cosim.collector import freeze_for_forks
 from cdrm_cosim.report import write_report
+from cdrm_cosim.run_dir import looks_like_run
 
 NAME = "report"
 HELP = "Markdown report comparing the loops of run directories"
@@ -21,17 +22,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("report.md"), help="the report file (default report.md)")
 
 
-def _is_run(directory: Path) -> bool:
-    return (directory / "run.json").exists() or (directory / "results.csv").exists()
-
-
 def run_directories(given: list[Path]) -> list[Path]:
     """The run directories the arguments name: each one that is a run, and for a folder that
     is not, the run directories directly inside it, sorted by name (``run A B --out runs``)."""
     found: list[Path] = []
     for directory in given:
-        inside = sorted(d for d in directory.iterdir() if d.is_dir() and _is_run(d)) \
-            if directory.is_dir() and not _is_run(directory) else []
+        inside = sorted(d for d in directory.iterdir() if d.is_dir() and looks_like_run(d)) \
+            if directory.is_dir() and not looks_like_run(directory) else []
         found.extend(inside or [directory])
     return found
 
