@@ -102,6 +102,17 @@ def _cross(A, p, columns, normal, work, order):
 
 
 @njit(**_JIT)
+def _column_norms_into(A, p, out):
+    """|a_i| of every column of pose p's structure matrix A[p] into ``out``."""
+    m, n = A.shape[1], A.shape[2]
+    for i in range(n):
+        s = 0.0
+        for r in range(m):
+            s += A[p, r, i] * A[p, r, i]
+        out[i] = math.sqrt(s)
+
+
+@njit(**_JIT)
 def null_vector_closure(A, verdict, margin):
     """n = m + 1: ``verdict[p]`` wrench closure at pose p, ``margin[p]`` the smallest entry of
     the unit null vector signed so its sum is positive (> 0 iff closure)."""
@@ -142,11 +153,7 @@ def hyperplane_margins(A, subsets, t_min, t_max, centres, half_widths, margin, c
     normal = np.empty(m)
     column_norm = np.empty(n)
     for p in range(count):
-        for i in range(n):
-            s = 0.0
-            for r in range(m):
-                s += A[p, r, i] * A[p, r, i]
-            column_norm[i] = math.sqrt(s)
+        _column_norms_into(A, p, column_norm)
         best, closed = np.inf, np.inf
         for s_index in range(subsets.shape[0]):
             columns = subsets[s_index]
@@ -292,11 +299,7 @@ def null_space_margins(A, complements, t_min, t_max, centres, half_widths, margi
             margin[p] = -np.inf
             closure[p] = -np.inf
             continue
-        for i in range(n):
-            s = 0.0
-            for r in range(m):
-                s += A[p, r, i] * A[p, r, i]
-            column_norm[i] = math.sqrt(s)
+        _column_norms_into(A, p, column_norm)
         best, closed = np.inf, np.inf
         for s_index in range(complements.shape[0]):
             rows = complements[s_index]
