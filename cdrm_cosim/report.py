@@ -527,13 +527,23 @@ def _figure_estimate_rows(run: _Run, key: str, title: str, path: Path, converged
             port = column.split(".", 1)[1].split("[")[0]
             ax.set_ylabel(F.axis_label(F.estimate_symbol(port, names[c][r]), run.unit(column)), fontsize=7)
             ax.grid(True, alpha=0.3)
-            times = converged.get(loop["label"])
-            if times is not None:
-                ax.axvline(times[0], color="black", linewidth=0.8, linestyle=":")
-                ax.axvline(times[1], color="black", linewidth=0.8, linestyle="-.")
+            _mark_convergence(ax, converged.get(loop["label"]))
         text = F.wrap(loop["label"], 4.0, 8)
         title_lines = max(title_lines, text.count("\n") + 1)
         axes[0, c].set_title(text, fontsize=8)
+    return _finish_estimates(run, fig, axes, title, title_lines, path)
+
+
+def _mark_convergence(ax, times: tuple[float, float] | None) -> None:
+    """The θ̂-converged times (by the norm, by every estimate) as vertical lines, if any."""
+    if times is not None:
+        ax.axvline(times[0], color="black", linewidth=0.8, linestyle=":")
+        ax.axvline(times[1], color="black", linewidth=0.8, linestyle="-.")
+
+
+def _finish_estimates(run: _Run, fig, axes, title: str, title_lines: int, path: Path) -> bool:
+    """An estimate figure's time axes, its header with the convergence lines' legend (below
+    ``title_lines`` of panel titles), saved."""
     for ax in axes[-1]:
         ax.set_xlabel(F.axis_label("time", "s"))
     extra = [(Line2D([], [], color="black", linestyle=":", linewidth=0.8), "θ̂ converged (norm)"),
@@ -571,21 +581,12 @@ def _figure_theta(run: _Run, path: Path, converged: dict[str, tuple[float, float
         for r in range(len(kinds)):
             ax = axes[r, c]
             ax.grid(True, alpha=0.3)
-            if times is not None:
-                ax.axvline(times[0], color="black", linewidth=0.8, linestyle=":")
-                ax.axvline(times[1], color="black", linewidth=0.8, linestyle="-.")
+            _mark_convergence(ax, times)
         text = F.wrap(loop["label"] + ("" if times is None else
                       f" — θ̂ converged: {times[0]:.2f} s (norm), {times[1]:.2f} s (every estimate)"), 4.2, 8)
         title_lines = max(title_lines, text.count("\n") + 1)
         axes[0, c].set_title(text, fontsize=8)
-    for ax in axes[-1]:
-        ax.set_xlabel(F.axis_label("time", "s"))
-    extra = [(Line2D([], [], color="black", linestyle=":", linewidth=0.8), "θ̂ converged (norm)"),
-             (Line2D([], [], color="black", linestyle="-.", linewidth=0.8), "θ̂ converged (every estimate)")]
-    F.header(fig, f"{run.report['title']}: parameter estimates θ̂", [h for h, _ in extra], [lab for _, lab in extra],
-             gap_in=0.15 + title_lines * 8 * 1.3 / 72)
-    F.save(fig, path)
-    return True
+    return _finish_estimates(run, fig, axes, "parameter estimates θ̂", title_lines, path)
 
 
 def _figure_path(run: _Run, path: Path) -> Path | None:
