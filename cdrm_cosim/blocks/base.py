@@ -114,7 +114,8 @@ class Block(ABC):
 
     def compiled_step(self):
         """This block's step as one numba kernel call (a
-        :class:`~cdrm_cosim.blocks.compiled.CompiledStep`) for the compiled tick loop, or None
+        :class:`~cdrm_cosim.blocks.compiled.CompiledStep`, or a tuple of them called in turn)
+        for the compiled tick loop, or None
         (its ticks run in Python). Asked before each stretch of ticks, after ``initialize``."""
         return None
 

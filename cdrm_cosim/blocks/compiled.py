@@ -9,7 +9,9 @@ memory (the block keeps them for the run), Python numbers as constants of the co
 random ``Generator`` as itself (numba draws from its bit generator as numpy does, bit for bit). The block's own ``step`` calls the same
 kernel with the same arguments, so both loops compute the same numbers. A kernel with
 ``status`` returns 0, or a nonzero status after which the loop stops and hands it to
-``failed(status, t, dt)``, which raises what the block's ``step`` would have raised.
+``failed(status, t, dt)``, which raises what the block's ``step`` would have raised. A block
+whose step is several kernels called in turn returns a tuple of them (they pass values
+through arrays the block keeps, e.g. a status array one writes and the next reads).
 
 The FMI calls: :func:`fmi_values_call` (fmi2SetReal / fmi2GetReal and every call of that
 shape) and :func:`fmi_do_step_call` call a C function pointer given as an address, from

@@ -40,8 +40,10 @@ from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
+from numba import njit
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import CompiledStep
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.family import check_model
@@ -74,7 +76,8 @@ class TensionAllocator(PythonBlock):
 
     def declare_ports(self):
         robot = self.robot = check_model(self.params.robot, CableRobot)
-        self._allocate = robot.allocation_step(self.params.method or robot.allocation_methods[0])
+        self._method = self.params.method or robot.allocation_methods[0]
+        self._allocate = robot.allocation_step(self._method)
         n = robot.n_dof
         return (
             Port("q", n, robot.position_unit, "position"),
@@ -93,8 +96,6 @@ class TensionAllocator(PythonBlock):
         )
 
     def initialize(self, t0: float) -> None:
-        self.count = 0
-        self._have_feasible = False
         #: each cable's bounds (N): the clipping and the violation of an infeasible step
         self._t_min, self._t_max = self.robot.tension_bounds()
         self._last_feasible = self._t_min.copy()
@@ -102,8 +103,28 @@ class TensionAllocator(PythonBlock):
             array[:] = 0.0
         self.outputs["tension"][:] = self._t_min
         self._tension = self.outputs["tension"]
-        self._hold = self.params.policy == "hold"
-        self._flagged = False  #: the infeasible / failed_cable outputs are set (cleared at the next feasible step)
+        #: this step's allocation status (0 feasible) and the policy's state: the infeasible
+        #: count, a feasible step seen, the infeasible / failed_cable outputs set
+        self._status = np.zeros(1, dtype=np.int64)
+        self._flags = np.zeros(3, dtype=np.int64)
+        outputs = self.outputs
+        self._policy = CompiledStep(apply_policy, (self._status, self._tension, self._t_min, self._t_max,
+                                                   self._last_feasible, self._flags, POLICIES.index(self.params.policy),
+                                                   outputs["infeasible"], outputs["infeasible_count"],
+                                                   outputs["failed_cable"]))
+        kernel = self.robot.allocation_kernel(self._method) if self._inputs_are_shared() else None
+        self._allocation = None if kernel is None else CompiledStep(kernel[0], (
+            self.inputs["q"], self.inputs["qd"], self.inputs["tau"], *kernel[1], self._tension, self._status))
+
+    def _inputs_are_shared(self) -> bool:
+        """The allocation reads the shared inputs q, q̇, w (a subclass with other inputs
+        replaces :meth:`_allocate_step` and steps in Python)."""
+        return type(self)._allocate_step is TensionAllocator._allocate_step
+
+    @property
+    def count(self) -> int:
+        """Infeasible steps since initialize."""
+        return int(self._flags[0])
 
     def _allocate_step(self, tension: np.ndarray) -> int:
         """This step's allocation into ``tension``: 0 when feasible (a subclass with other
@@ -112,28 +133,52 @@ class TensionAllocator(PythonBlock):
         return self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension)
 
     def step(self, t: float, dt: float) -> None:
-        tension = self._tension
-        if self._allocate_step(tension) == 0:
-            if self._hold:
-                self._last_feasible[:] = tension
-            self._have_feasible = True
-            if self._flagged:
-                self.outputs["infeasible"][0] = 0.0
-                self.outputs["failed_cable"][0] = 0.0
-                self._flagged = False
-            return
-        self._infeasible(tension)
+        if self._allocation is None:
+            self._status[0] = self._allocate_step(self._tension)
+        else:
+            self._allocation.kernel(*self._allocation.args)
+        self._policy.kernel(*self._policy.args)
 
-    def _infeasible(self, tension: np.ndarray) -> None:
-        """``tension`` holds the method's raw result; flag it and apply the policy."""
-        outputs = self.outputs
-        self.count += 1
-        self._flagged = True
-        outputs["infeasible"][0] = 1.0
-        outputs["infeasible_count"][0] = self.count
-        violation = np.maximum(self._t_min - tension, tension - self._t_max)
-        outputs["failed_cable"][0] = int(np.argmax(violation)) + 1
-        if self.params.policy == "hold" and self._have_feasible:
-            tension[:] = self._last_feasible
-        elif self.params.policy != "raw":  # best_effort, or hold before the first feasible step
-            np.clip(tension, self._t_min, self._t_max, out=tension)
+    def compiled_step(self) -> tuple[CompiledStep, ...] | None:
+        """The allocation's kernel and the policy's, when the robot has a kernel for the method."""
+        return None if self._allocation is None else (self._allocation, self._policy)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def apply_policy(status, tension, t_min, t_max, last_feasible, flags, policy, infeasible, infeasible_count,
+                 failed_cable):
+    """The infeasible policy after an allocation (``status[0]``: 0 feasible) that wrote
+    ``tension``; ``policy`` indexes :data:`POLICIES`; ``flags``: the infeasible count, a
+    feasible step seen, the outputs flagged (see the module docstring)."""
+    hold = policy == 1
+    if status[0] == 0:
+        if hold:
+            last_feasible[:] = tension
+        flags[1] = 1
+        if flags[2]:
+            infeasible[0] = 0.0
+            failed_cable[0] = 0.0
+            flags[2] = 0
+        return
+    flags[0] += 1
+    flags[2] = 1
+    infeasible[0] = 1.0
+    infeasible_count[0] = flags[0]
+    worst, worst_at = -np.inf, -1  # numpy's argmax: the first NaN, else the first largest violation
+    for i in range(tension.shape[0]):
+        below, above = t_min[i] - tension[i], tension[i] - t_max[i]
+        if np.isnan(below) or np.isnan(above):
+            worst_at = i
+            break
+        violation = below if below >= above else above
+        if worst_at < 0 or violation > worst:
+            worst, worst_at = violation, i
+    failed_cable[0] = worst_at + 1
+    if hold and flags[1]:
+        tension[:] = last_feasible
+    elif policy != 2:  # best_effort, or hold before the first feasible step
+        for i in range(tension.shape[0]):  # np.clip's: a NaN stays NaN
+            if tension[i] < t_min[i]:
+                tension[i] = t_min[i]
+            if tension[i] > t_max[i]:
+                tension[i] = t_max[i]

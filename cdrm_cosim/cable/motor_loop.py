@@ -73,6 +73,7 @@ import numpy as np
 from numba import njit
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import DT, CompiledStep
 from cdrm_cosim.blocks.generic._common import broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.cable.protocol import CableRobot
@@ -202,6 +203,7 @@ class MotorLoop(PythonBlock):
         self._state = np.zeros((6, m))
         self._cable_state = np.zeros((2, c))  #: L(q_d) and J_L(q_d) q̇_d per cable, written by the robot model
         self._cable_state_into = robot.cable_state_into
+        self._cable_state_kernel = robot.cable_state_kernel()
         return (
             Port("tension_desired", c, "N", "desired cable tensions t_d"),
             Port("q_desired", n, robot.position_unit, "desired position q_d"),
@@ -229,11 +231,26 @@ class MotorLoop(PythonBlock):
         self._cable_state[:] = 0.0
         for array in self.outputs.values():
             array[:] = 0.0
+        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
+        self._compiled = None
+        if self._cable_state_kernel is not None:
+            kernel, model = self._cable_state_kernel
+            self._compiled = (CompiledStep(kernel, (inputs["q_desired"], inputs["qd_desired"], *model,
+                                                    self._cable_state)),
+                              CompiledStep(_motor_step, self._law_arguments(DT, False)))
+
+    def _law_arguments(self, dt, first: bool) -> tuple:
+        inputs = self.inputs
+        return (inputs["tension_desired"], inputs["motor_angle"], inputs["motor_velocity"], self._drive_cables,
+                self._per_drive, self._cable_state, self._state, self._scalars, dt, first, self._difference,
+                self.output_buffer)
 
     def step(self, t: float, dt: float) -> None:
-        inputs, state = self.inputs, self._state
+        inputs = self.inputs
         self._cable_state_into(inputs["q_desired"], inputs["qd_desired"], self._cable_state)
-        _motor_step(inputs["tension_desired"], inputs["motor_angle"], inputs["motor_velocity"], self._drive_cables,
-                    self._per_drive, self._cable_state, state, self._scalars, dt, self._first, self._difference,
-                    self.output_buffer)
+        _motor_step(*self._law_arguments(dt, self._first))
         self._first = False
+
+    def compiled_step(self) -> tuple[CompiledStep, ...] | None:
+        """The cable state's kernel (when the robot has one) and the law's, after the first step."""
+        return None if self._first else self._compiled

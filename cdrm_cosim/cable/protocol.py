@@ -110,6 +110,12 @@ class CableRobot(ABC):
         out[0] = self.cable_lengths(q)
         out[1] = self.cable_velocities(q, qd)
 
+    def cable_state_kernel(self) -> tuple[Callable, tuple] | None:
+        """:meth:`cable_state_into` as a numba kernel and its model arguments, ``kernel(q, qd,
+        *arguments, out)``, for the motor loop's compiled step; None (the default): the
+        family has none, and the motor loop steps in Python."""
+        return None
+
     # --- statics and dynamics --------------------------------------------------------------
     @abstractmethod
     def structure_matrix(self, q: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:
@@ -180,6 +186,13 @@ class CableRobot(ABC):
             return 0 if result.ok else 1
 
         return step
+
+    def allocation_kernel(self, method: str) -> tuple[Callable, tuple] | None:
+        """The per-tick allocation of ``method`` as a numba kernel and its model arguments,
+        ``kernel(q, qd, force, *arguments, tension, status)`` writing the tensions (N) and
+        ``status[0]`` (0 feasible, else 1) as :meth:`allocation_step` would, for the allocator's
+        compiled step; None (the default): that method steps in Python."""
+        return None
 
     def required_tensions(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0,
                           method: str | None = None) -> AllocationResult:

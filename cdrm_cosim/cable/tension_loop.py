@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import CompiledStep
 from cdrm_cosim.blocks.generic.transfer_function import METHODS, discretise
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.cable.protocol import CableRobot
@@ -61,6 +62,7 @@ class TensionLoop(PythonBlock):
 
     def initialize(self, t0: float) -> None:
         self._dt = None
+        self._compiled = None
         self.outputs["motor_torque"][:] = 0.0
 
     def step(self, t: float, dt: float) -> None:
@@ -72,9 +74,14 @@ class TensionLoop(PythonBlock):
             self._realisation = (np.ascontiguousarray(a), np.ascontiguousarray(b), np.ascontiguousarray(c), d)
             self._state = np.zeros((self.robot.n_cables, a.shape[0]))
             self._dt = dt
-        _tension_loop_step(inputs["tension_desired"], inputs["tension_measured"], inputs["motor_velocity"],
-                           *self._realisation, self._state, self._k_t, p.damping, self._limit,
-                           self.outputs["motor_torque"])
+            self._compiled = CompiledStep(_tension_loop_step, (
+                inputs["tension_desired"], inputs["tension_measured"], inputs["motor_velocity"], *self._realisation,
+                self._state, self._k_t, p.damping, self._limit, self.outputs["motor_torque"]))
+        self._compiled.kernel(*self._compiled.args)
+
+    def compiled_step(self) -> CompiledStep | None:
+        """The law's kernel, once the first step has discretised the lag for its step."""
+        return self._compiled
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")

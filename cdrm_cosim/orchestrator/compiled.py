@@ -160,7 +160,11 @@ class _Writer:
             raise _NotCompilable
         self.lines.append(f"{indent}_copy({self.array(target)}, {self.array(source)})")
 
-    def step(self, indent: str, step: CompiledStep, dt: float) -> None:
+    def step(self, indent: str, step: CompiledStep | tuple[CompiledStep, ...], dt: float) -> None:
+        if isinstance(step, tuple):  # a block's step as kernels called in turn
+            for part in step:
+                self.step(indent, part, dt)
+            return
         if step.kernel not in self.kernels:
             self.kernels.append(step.kernel)
         kernel = f"K{self.kernels.index(step.kernel)}"
@@ -174,8 +178,8 @@ class _Writer:
                        f"{indent}    return k, {len(self.failures) - 1}, status, j"]
 
 
-def _compiled_step(step: Callable) -> CompiledStep:
-    """The compiled step behind a plan's ``block.step`` (a block's own, unwrapped step)."""
+def _compiled_step(step: Callable) -> CompiledStep | tuple[CompiledStep, ...]:
+    """The compiled step (or steps) behind a plan's ``block.step`` (a block's own, unwrapped step)."""
     block = getattr(step, "__self__", None)
     if not isinstance(block, Block) or "step" in vars(block):
         raise _NotCompilable
@@ -249,6 +253,14 @@ class CompiledTicks:
         step, dt = loop.failures[failed]
         t = int(times[done]) * 1e-9
         return int(done), lambda: step.failed(int(status), t, dt)
+
+    def prepare(self) -> None:
+        """Translate and load the loop of the blocks' present compiled steps now (numba's
+        cache, or a compile), so that the first stretch does not."""
+        loop = self._loop() if self.usable else None
+        if loop is not None:  # a call of no ticks: numba compiles or loads it for these argument types
+            loop.driver(loop.addresses, loop.scalars, 0, 0, 0, np.zeros(0, dtype=np.int64), np.empty((0, loop.width)),
+                        *loop.objects)
 
     def _loop(self) -> _Loop | None:
         steps = [block.compiled_step() for block in self._blocks]

@@ -298,6 +298,11 @@ class CircleSource(_Source):
     def step(self, t: float, dt: float) -> None:
         _circle_into(t, self._table, self._window, self._rows)
 
+    def compiled_step(self) -> CompiledStep:
+        if self._compiled is None:
+            self._compiled = CompiledStep(_circle_into, (T, self._table, self._window, self._rows))
+        return self._compiled
+
 
 @njit(cache=True, error_model="numpy")
 def _horner(coefficients, tau):

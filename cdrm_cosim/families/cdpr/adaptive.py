@@ -31,6 +31,7 @@ from typing import Optional
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import DT, CompiledStep
 from cdrm_cosim.blocks.generic._common import broadcast
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.families.cdpr import adaptive_kernels
@@ -122,7 +123,14 @@ class CdprAdaptive(PythonBlock):
         out = self.outputs
         self._outputs = (out["wrench"], out["sliding"], out["pose_error"], out["theta_hat"])
         self._gravity = np.ascontiguousarray(robot.gravity)
+        self._compiled = CompiledStep(adaptive_kernels.adaptive_step, self._arguments(DT))
+
+    def _arguments(self, dt) -> tuple:
+        return (*self._inputs, self.robot._code, self._gravity, self._gains, self._gamma, self._theta, dt,
+                *self._work, *self._outputs)
 
     def step(self, t: float, dt: float) -> None:
-        adaptive_kernels.adaptive_step(*self._inputs, self.robot._code, self._gravity, self._gains, self._gamma,
-                                       self._theta, dt, *self._work, *self._outputs)
+        adaptive_kernels.adaptive_step(*self._arguments(dt))
+
+    def compiled_step(self) -> CompiledStep:
+        return self._compiled

@@ -31,8 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import CompiledStep
 from cdrm_cosim.blocks.generic._common import broadcast
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
+from cdrm_cosim.families.cdpr import kernels
 from cdrm_cosim.families.cdpr.model import CdprRobot
 from cdrm_cosim.family import check_model
 from plant_models.datafiles import ParameterError, checked, non_negative
@@ -59,7 +61,8 @@ class _Gains:
 
 
 class _TaskSpaceLaw(PythonBlock):
-    """The ports and the gains of both laws; a subclass gives :meth:`_wrench`."""
+    """The ports and the gains of both laws; a subclass gives its kernel (:attr:`_kernel`,
+    one numba call per step from :mod:`~cdrm_cosim.families.cdpr.kernels`)."""
 
     feedthrough = True
     Parameters = _Gains
@@ -83,26 +86,28 @@ class _TaskSpaceLaw(PythonBlock):
     def initialize(self, t0: float) -> None:
         for array in self.outputs.values():
             array[:] = 0.0
+        # the inputs are final here (the orchestrator has aliased the connected ones)
+        self._arguments = (*(self.inputs[port.name] for port in self.input_ports), self._kp, self._kd,
+                           *self.robot.dynamics_model(), np.empty(3), np.empty((3, 3)), np.eye(3), *self._work(),
+                           self.outputs["wrench"], self.outputs["pose_error"])
+        self._compiled = CompiledStep(self._kernel, self._arguments)
 
-    def _wrench(self, inputs, error: np.ndarray, rate_error: np.ndarray) -> np.ndarray:
-        """The law's w from the inputs, e and ė."""
-        raise NotImplementedError
+    def _work(self) -> tuple[np.ndarray, ...]:
+        """The kernel's work arrays after the frame's (none)."""
+        return ()
 
     def step(self, t: float, dt: float) -> None:
-        inputs, outputs = self.inputs, self.outputs
-        error = inputs["q"] - inputs["q_desired"]
-        outputs["wrench"][:] = self._wrench(inputs, error, inputs["qd"] - inputs["qd_desired"])
-        outputs["pose_error"][:] = error
+        self._kernel(*self._arguments)
+
+    def compiled_step(self) -> CompiledStep:
+        return self._compiled
 
 
 @register_block("cdpr_pd")
 class CdprPd(_TaskSpaceLaw):
     """Task-space PD with gravity compensation; see the module docstring."""
 
-    def _wrench(self, inputs, error, rate_error):
-        wrench = self.robot.gravity_force(inputs["q"])
-        wrench[:self.robot.n_dof] -= self._kp * error + self._kd * rate_error
-        return wrench
+    _kernel = staticmethod(kernels.pd_step)
 
 
 @register_block("cdpr_computed_torque")
@@ -110,7 +115,8 @@ class CdprComputedTorque(_TaskSpaceLaw):
     """Computed torque on the model's Newton–Euler inverse dynamics; see the module docstring."""
 
     uses_acceleration = True
+    _kernel = staticmethod(kernels.computed_torque_step)
 
-    def _wrench(self, inputs, error, rate_error):
-        return self.robot.inverse_dynamics(inputs["q"], inputs["qd"],
-                                           inputs["qdd_desired"] - self._kd * rate_error - self._kp * error)
+    def _work(self) -> tuple[np.ndarray, ...]:
+        """The commanded acceleration (n_dof) and the platform wrench (6)."""
+        return np.empty(self.robot.n_dof), np.empty(6)

@@ -18,21 +18,15 @@ force and the moment about P the cable must hold.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
 
-from cdrm_cosim.cable.allocation import AllocationResult, allocate_one_redundancy
+from cdrm_cosim.cable.allocation import AllocationResult
 from cdrm_cosim.cable.bounds import collapsed
 from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.families.cdpr import kernels
 from plant_models.families.cdpr.parameters import CdprParameters
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors (np.cross costs ten times more on such small arrays)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def angular_velocity_jacobian(theta: np.ndarray) -> np.ndarray:
@@ -43,13 +37,11 @@ def angular_velocity_jacobian(theta: np.ndarray) -> np.ndarray:
 
 
 def angular_acceleration(theta: np.ndarray, theta_d: np.ndarray, theta_dd: np.ndarray) -> np.ndarray:
-    """α = T θ̈ + Ṫ θ̇ (world, rad/s²), Ṫ θ̇ = ȧ θ×θ̇ + ḃ θ×(θ×θ̇) + b θ̇×(θ×θ̇) with
-    ȧ = (a'/θ)(θ·θ̇), ḃ = (b'/θ)(θ·θ̇)."""
-    _a, b, da, db = kernels.coefficients(math.sqrt(float(theta @ theta)))
-    rate = float(theta @ theta_d)
-    both = cross(theta, theta_d)
-    return (angular_velocity_jacobian(theta) @ theta_dd + da * rate * both + db * rate * cross(theta, both)
-            + b * cross(theta_d, both))
+    """α = T θ̈ + Ṫ θ̇ (world, rad/s²): :func:`~cdrm_cosim.families.cdpr.kernels.angular_acceleration`."""
+    theta = np.ascontiguousarray(theta, dtype=float)
+    return np.array(kernels.angular_acceleration(theta, np.ascontiguousarray(theta_d, dtype=float),
+                                                 np.ascontiguousarray(theta_dd, dtype=float),
+                                                 angular_velocity_jacobian(theta)))
 
 
 class CdprRobot(CableRobot):
@@ -85,6 +77,11 @@ class CdprRobot(CableRobot):
         self._work = (np.empty(3), np.empty((3, 3)), np.eye(3), np.empty(self.n_cables), np.empty((self.n_cables, 3)),
                       np.empty((self.n_cables, 3)), np.empty((self.n_cables, self.n_dof)))
         self._geometry = (self._code, self.exits, self.attachments, self.axes, self.radii)
+        #: the rows of A the cables can load: a translational platform that is one point (every
+        #: attachment and the centre of mass at P) has zero moment rows whatever the pose, so
+        #: its closed-form allocations use its 3 force rows
+        point = self.motion == "translational" and not self.attachments.any() and not self.centre_of_mass.any()
+        self.loaded_rows = 3 if point else params.n_wrench
 
     @property
     def n_wrench(self) -> int:
@@ -128,6 +125,10 @@ class CdprRobot(CableRobot):
         kernels.state_into(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float),
                            *self._geometry, *self._work, out)
 
+    def cable_state_kernel(self):
+        """``kernels.state_into`` with this robot's geometry and work arrays."""
+        return kernels.state_into, (*self._geometry, *self._work)
+
     # --- statics and dynamics ---------------------------------------------------------------
     def structure_matrix(self, q: np.ndarray, qd: np.ndarray | None = None) -> np.ndarray:
         """A (n_wrench × n_cables): −Jᵀ; translational: −(u_i, ρ_i × u_i) per column. No friction."""
@@ -137,35 +138,29 @@ class CdprRobot(CableRobot):
 
     def platform_wrench(self, q, qd, qdd, payload: float = 0.0) -> np.ndarray:
         """Newton–Euler: the wrench (F, M_P) (N, N·m about P, world) the cables must apply for
-        the motion, with a point ``payload`` (kg) at the centre of mass:
-        a_c = a_P + α × c + ω × (ω × c), F = m (a_c − g), M_P = I_w α + ω × I_w ω + c × F,
-        c = R r_g, I_w = R I Rᵀ."""
-        q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
-        _position, rotation = self.frame(q)
-        if self.motion == "planar":
-            acc, omega, alpha = np.array([qdd[0], qdd[1], 0.0]), np.array([0.0, 0.0, qd[2]]), np.array([0.0, 0.0, qdd[2]])
-        elif self.motion == "spatial":
-            acc, omega, alpha = qdd[:3], angular_velocity_jacobian(q[3:]) @ qd[3:], angular_acceleration(q[3:], qd[3:], qdd[3:])
-        else:
-            acc, omega, alpha = qdd, np.zeros(3), np.zeros(3)
-        c = rotation @ self.centre_of_mass
-        inertia = rotation @ self.inertia @ rotation.T
-        force = (self.mass + payload) * (acc + cross(alpha, c) + cross(omega, cross(omega, c)) - self.gravity)
-        moment = inertia @ alpha + cross(omega, inertia @ omega) + cross(c, force)
-        return np.concatenate((force, moment))
+        the motion, with a point ``payload`` (kg) at the centre of mass
+        (:func:`~cdrm_cosim.families.cdpr.kernels.platform_wrench_into`)."""
+        out = np.empty(6)
+        kernels.platform_wrench_into(*self._dynamics_arguments(q, qd, qdd, payload), out)
+        return out
 
     def inverse_dynamics(self, q, qd, qdd, payload: float = 0.0) -> np.ndarray:
         """The generalised force A t must equal for the motion (n_wrench): planar (F_x, F_y, M_z);
-        spatial (F, T(θ)ᵀ M_P); translational (F, M_P)."""
-        return self._generalised(q, self.platform_wrench(q, qd, qdd, payload))
+        spatial (F, T(θ)ᵀ M_P); translational (F, M_P)
+        (:func:`~cdrm_cosim.families.cdpr.kernels.inverse_dynamics_into`)."""
+        out = np.empty(self.n_wrench)
+        kernels.inverse_dynamics_into(*self._dynamics_arguments(q, qd, qdd, payload), np.empty(6), out)
+        return out
 
-    def _generalised(self, q, wrench: np.ndarray) -> np.ndarray:
-        """The generalised force of a platform wrench (F, M_P): see :meth:`inverse_dynamics`."""
-        if self.motion == "planar":
-            return wrench[[0, 1, 5]]
-        if self.motion == "spatial":
-            wrench[3:] = angular_velocity_jacobian(np.asarray(q, dtype=float)[3:]).T @ wrench[3:]
-        return wrench
+    def _dynamics_arguments(self, q, qd, qdd, payload: float) -> tuple:
+        """The Newton–Euler kernels' arguments before their outputs."""
+        return (*(np.ascontiguousarray(v, dtype=float) for v in (q, qd, qdd)), *self.dynamics_model(payload),
+                *self._work[:3])
+
+    def dynamics_model(self, payload: float = 0.0) -> tuple:
+        """The Newton–Euler kernels' model arguments: motion code, mass + payload (kg), g
+        (m/s²), r_g (m, platform frame), I (kg·m², about the centre of mass, platform frame)."""
+        return self._code, self.mass + payload, self.gravity, self.centre_of_mass, self.inertia
 
     def gravity_force(self, q: np.ndarray) -> np.ndarray:
         """G(q): the generalised force that holds the platform at rest at q, from F = −m g and
@@ -179,15 +174,39 @@ class CdprRobot(CableRobot):
     # --- tension allocation -----------------------------------------------------------------
     @property
     def allocation_methods(self) -> tuple[str, ...]:
-        """One redundant cable: the closed-form ``null_space`` first; more: the warm LP; none
-        (a suspended robot, n_cables ≤ n_wrench): the QP alone (the LP needs a redundant cable)."""
-        if self.n_cables == self.n_wrench + 1:
-            return ("null_space", "qp", "lp")
-        return ("lp", "qp") if self.n_cables > self.n_wrench else ("qp",)
+        """By the redundancy r = n_cables − :attr:`loaded_rows`, a closed form first: r = 0
+        ``direct`` (the only tensions), r = 1 ``null_space`` (min Σt², closed form), r = 2
+        ``polygon`` (min Σt, closed form); more: the warm LP; fewer (r < 0): the QP alone."""
+        redundancy = self.n_cables - self.loaded_rows
+        closed_form = {0: "direct", 1: "null_space", 2: "polygon"}.get(redundancy)
+        if redundancy <= 0 or self.loaded_rows < self.n_wrench:  # the LP needs a redundant cable of all rows
+            solvers = ("qp",)
+        else:
+            solvers = ("qp", "lp") if redundancy == 1 else ("lp", "qp")
+        return ((closed_form,) if closed_form else ()) + solvers
 
     def allocate(self, q, force, qd=None, method: str | None = None) -> AllocationResult:
-        """``"null_space"``: the closed-form minimum of Σt² on the one-dimensional null space;
-        ``"qp"``/``"lp"`` the shared solvers."""
-        if (method or self.allocation_methods[0]) != "null_space":
-            return super().allocate(q, force, qd, method or self.allocation_methods[0])
-        return allocate_one_redundancy(self.structure_matrix(q), np.asarray(force, float), self.t_min, self.t_max)
+        """The closed forms (:attr:`allocation_methods`; the same kernel as the allocator's
+        compiled step) or the shared solvers ``"qp"``/``"lp"``."""
+        method = method or self.allocation_methods[0]
+        if method not in _CLOSED_FORMS:
+            return super().allocate(q, force, qd, method)
+        tension, status = np.empty(self.n_cables), np.zeros(1, dtype=np.int64)
+        kernel, arguments = self.allocation_kernel(method)
+        q = np.ascontiguousarray(q, dtype=float)
+        force = np.ascontiguousarray(force, dtype=float)
+        kernel(q, np.zeros_like(q), force, *arguments, tension, status)
+        objective = float(tension.sum()) if method == "polygon" else float(tension @ tension)
+        return AllocationResult(tension, "infeasible" if status[0] else "ok", objective, method, torque=force)
+
+    def allocation_kernel(self, method: str):
+        """The closed forms: ``kernels.closed_form_allocation`` (the structure matrix and the
+        closed form of :attr:`loaded_rows` rows in one call); the solvers: None."""
+        if method not in _CLOSED_FORMS:
+            return None
+        return kernels.closed_form_allocation, (*self._geometry, *self._work, np.empty((self.n_wrench, self.n_cables)),
+                                                self.loaded_rows, *self.tension_bounds(), np.empty(self.n_cables))
+
+
+#: the closed-form allocation methods (:meth:`CdprRobot.allocation_methods`)
+_CLOSED_FORMS = ("direct", "null_space", "polygon")
