@@ -103,6 +103,8 @@ class PartRecorder:
                     for block, port, label in (part.signals if signals is None else signals)]
         self._values = [array for array, _offset in recorded]
         self._offsets = [offset for _array, offset in recorded]
+        #: the results.csv columns of :meth:`recorded_arrays`' values side by side
+        self._columns = np.array([offset + k for array, offset in recorded for k in range(array.size)], dtype=np.intp)
         self._tick_ns = part.simulation.tick_ns
         #: the next grid time to record (ns); set from its reports when the part steps in another process
         self.next_ns = 0
@@ -126,10 +128,17 @@ class PartRecorder:
 
     def record_rows(self, t_ns: np.ndarray, values: np.ndarray) -> None:
         """Record the values the compiled loop read for it: a row of :meth:`recorded_arrays`'
-        values side by side per tick at ``t_ns``."""
-        bounds = np.cumsum([0] + [array.size for array in self._values])
-        for t, row in zip(t_ns.tolist(), values):
-            self.record(t, [row[start: stop] for start, stop in zip(bounds[:-1], bounds[1:])])
+        values side by side per tick at ``t_ns`` (each into the grid rows :meth:`record` would
+        fill, in one assignment to its columns)."""
+        record_ns, tick_ns, columns = self._rows.record_ns, self._tick_ns, self._columns
+        for t, line in zip(t_ns.tolist(), values):
+            if t + tick_ns <= self.next_ns:
+                continue
+            index = -(-t // record_ns)
+            while index * record_ns < t + tick_ns:
+                self._rows.row(index)[columns] = line
+                index += 1
+            self.next_ns = index * record_ns
 
     def record(self, t_ns: int, values: list[np.ndarray]) -> None:
         """Record ``values`` (of :meth:`recorded_arrays`, at ``t_ns``) into its rows."""
@@ -274,6 +283,8 @@ def start_part(run: PartRun, rows: ResultRows, columns: dict[tuple[str, str, str
     simulation.start(end_ns, [run.recorder], between_ticks)
     run.t_ns = 0
     advance_part(run, simulation.tick_ns, rows.record_ns, setup=True)
+    if run.status == "complete":
+        simulation.prepare_compiled()
     between_ticks(0)
 
 

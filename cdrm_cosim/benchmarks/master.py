@@ -109,6 +109,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--loop-seconds", type=float, default=2.0, help="simulated seconds per closed-loop measurement (default 2)")
     parser.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported (default 5)")
     parser.add_argument("--no-loops", action="store_true", help="only the foreign FMUs")
+    parser.add_argument("--no-foreign", action="store_true", help="only the closed loops (no --source or --fmu needed)")
+    parser.add_argument("--loop", action="append", default=[], metavar="EXPERIMENT[@LEVEL]",
+                        help="a shipped experiment's loop to time, at its default level or LEVEL (repeatable; "
+                             "instead of the default list)")
 
 
 class _Memory:
@@ -252,8 +256,11 @@ def _loops(args: argparse.Namespace) -> list[dict]:
     print("| experiment | loop | level | tick (ms) | loop µs/tick | loop compiled | plant alone µs/tick, compiled / Python loop | ratios |")
     print("|---|---|---|---|---:|---:|---|---:|---:|")
     overrides = [f"experiment.duration={args.loop_seconds}"]
-    for name, level in LOOPS:
+    chosen = [tuple(given.split("@", 1)) if "@" in given else (given, None) for given in args.loop]
+    for name, level in chosen or LOOPS:
         path = EXPERIMENTS / f"{name}.toml"
+        if not path.is_file():
+            raise UsageError(f"--loop {name}: no shipped experiment of that name (see cdrm-cosim list experiments)")
         first = load_experiment(path, overrides, level)
         for index, part in enumerate(first.parts):
             def loop_seconds() -> float:
@@ -288,15 +295,17 @@ def _loops(args: argparse.Namespace) -> list[dict]:
 
 
 def run(args: argparse.Namespace) -> list[dict]:
-    if not args.fmu and args.source is None:
+    if not args.fmu and args.source is None and not args.no_foreign:
         raise UsageError("give --source (a Reference-FMUs checkout: git clone https://github.com/modelica/Reference-FMUs) "
                          "or --fmu PATH")
     load = os.getloadavg()
     print(f"machine: {os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start")
     directory = Path(tempfile.mkdtemp(prefix="bench-master-"))
     try:
-        paths = list(args.fmu) or _build_reference_fmus(args.source.resolve(), directory)
-        rows = _foreign(paths, args, directory)
+        rows = []
+        if not args.no_foreign:
+            paths = list(args.fmu) or _build_reference_fmus(args.source.resolve(), directory)
+            rows += _foreign(paths, args, directory)
         if not args.no_loops:
             rows += _loops(args)
     finally:

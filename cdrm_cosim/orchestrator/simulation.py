@@ -216,6 +216,13 @@ class Simulation:
             self._compiled = CompiledTicks(list(self.blocks.values()), self.tick_ns, *self._pattern(), self._due,
                                            self._observers)
 
+    def prepare_compiled(self) -> None:
+        """Load the compiled tick loop for the blocks' steps as they are now (call it after the
+        first tick, when every block offers its compiled step), so that loading it is not part
+        of the stepping that follows; without a compiled loop nothing."""
+        if self._compiled is not None:
+            self._compiled.prepare()
+
     def advance(self, until_ns: int) -> None:
         """Process every tick at t < ``until_ns``; once ``until_ns`` reaches the end time, also
         the final tick (publish and record at the end time) and set ``finished``."""
