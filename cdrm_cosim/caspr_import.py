@@ -18,6 +18,8 @@ robot-file registry (no family is imported here: the file is checked by the fami
 
 from __future__ import annotations
 
+from collections import Counter
+
 import math
 import re
 import tempfile
@@ -371,10 +373,10 @@ def convert(model: CasprModel, name: str, source: str = "") -> Converted:
     - body points → ``attachment`` from P (``attachment_reference = "com"``: + com_location);
     - mass, com_location → ``centre_of_mass``, the inertia about the centre of mass
       (``ref = "joint"``: moved by the parallel-axis theorem);
-    - force_min / force_max → ``[tension]`` (one pair for all cables: the tightest common
-      bounds, max of the minima and min of the maxima);
+    - force_min / force_max → ``[tension]`` (the pair most cables have) and, for a cable with
+      others, its own ``t_min`` / ``t_max`` in ``[[cables]]``;
     - ``[drive]``, ``[cable]``, ``[plant] internal_step``: defaults (module constants) scaled by
-      t_max and checked against the robot's stiffness at home (:func:`plant_step`).
+      the smallest force_max and checked against the robot's stiffness at home (:func:`plant_step`).
     """
     body = model.body
     motion, plane, rows = JOINTS[body.joint]
@@ -438,22 +440,30 @@ def convert(model: CasprModel, name: str, source: str = "") -> Converted:
         notes.append("attachments given from the centre of mass (attachment_reference = 'com'): com_location added")
     if any(c.kind == "cable_linear_spring" for c in model.cables):
         notes.append("cable_linear_spring: its spring constant K is not carried over ([cable] below is the default)")
-    lows, highs = {c.force_min for c in model.cables}, {c.force_max for c in model.cables}
-    t_min, t_max = max(lows), min(highs)
-    if len(lows) > 1 or len(highs) > 1:
-        notes.append(f"per-cable bounds differ (force_min {', '.join(f'{v:g}' for v in sorted(lows))}; force_max "
-                     f"{', '.join(f'{v:g}' for v in sorted(highs))} N): "
-                     "the tightest common pair is used")
-    if t_min < 0:
-        raise ConfigError(model.cables_path, f"cable_set[id={model.cable_set!r}]", f"force_min {t_min} N is negative")
-    if not t_max > 0 or t_min > t_max:
-        raise ConfigError(model.cables_path, f"cable_set[id={model.cable_set!r}]",
-                          f"no common tension bounds: force_min up to {t_min} N, force_max down to {t_max} N")
+    where = f"cable_set[id={model.cable_set!r}]"
+    for k, c in enumerate(model.cables, start=1):
+        if c.force_min < 0:
+            raise ConfigError(model.cables_path, where, f"cable {k}: force_min {c.force_min:g} N is negative")
+        if not c.force_max > 0 or c.force_min > c.force_max:
+            raise ConfigError(model.cables_path, where,
+                              f"cable {k}: force_min {c.force_min:g} N and force_max {c.force_max:g} N are no bounds")
+    # [tension]: the bounds most cables have; a cable with others keeps its own in [[cables]]
+    t_min = Counter(c.force_min for c in model.cables).most_common(1)[0][0]
+    t_max = Counter(c.force_max for c in model.cables).most_common(1)[0][0]
+    for entry, c in zip(cables, model.cables):
+        if c.force_min != t_min:
+            entry["t_min"] = c.force_min
+        if c.force_max != t_max:
+            entry["t_max"] = c.force_max
+    tightest = min(c.force_max for c in model.cables)
+    if any("t_min" in entry or "t_max" in entry for entry in cables):
+        notes.append(f"per-cable bounds differ: [tension] holds the most common pair ({t_min:g}, {t_max:g} N), "
+                     f"[[cables]] the others; [drive] and [cable] are scaled by the smallest force_max, {tightest:g} N")
     k_t = DEFAULT_DRUM_RADIUS / DEFAULT_GEAR_RATIO
     drive = {"drum_radius": DEFAULT_DRUM_RADIUS, "gear_ratio": DEFAULT_GEAR_RATIO,
              "motor_inertia": DEFAULT_MOTOR_INERTIA, "motor_damping": DEFAULT_MOTOR_DAMPING,
-             "motor_torque_max": float(f"{TORQUE_MARGIN * t_max * k_t:.3g}")}
-    cable = {"axial_stiffness": float(f"{t_max / STRAIN_AT_T_MAX:.3g}"), "damping_time": DEFAULT_DAMPING_TIME}
+             "motor_torque_max": float(f"{TORQUE_MARGIN * tightest * k_t:.3g}")}
+    cable = {"axial_stiffness": float(f"{tightest / STRAIN_AT_T_MAX:.3g}"), "damping_time": DEFAULT_DAMPING_TIME}
     stem = re.sub(r"_bodies$", "", model.bodies_path.stem, flags=re.IGNORECASE).replace("_", " ")
     title = (body.name if body.name.lower().startswith(stem.lower()) else f"{stem} ({body.name})") if body.name else stem
     description = (f"{title} from CASPR ({model.bodies_path.name}, {model.cables_path.name}, "
@@ -551,6 +561,8 @@ def robot_file_text(converted: Converted, header: list[str]) -> str:
                 f"exit = {_toml_value(cable['exit'])}", f"attachment = {_toml_value(cable['attachment'])}"]
         if "pulley" in cable:
             out.append(f"pulley = {_toml_value(cable['pulley'])}")
+        out += [f"{key} = {_toml_value(cable[key])}  # N, CASPR's force_{key[2:]} of this cable"
+                for key in ("t_min", "t_max") if key in cable]
     if c.internal_step is not None:
         out += ["", "[plant]", f"internal_step = {_toml_value(c.internal_step)}  # s (from the stiffness at home)"]
     out += ["", "[tension]  # N, CASPR's force_min / force_max"] + [f"{k} = {_toml_value(v)}" for k, v in c.tension.items()]

@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from cdrm_cosim.caspr_import import STRAIN_AT_T_MAX
 from cdrm_cosim.cli import main
 from cdrm_cosim.family import load_model
 from plant_models.cable.closure import force_closure, holds_static_wrench
@@ -175,7 +176,13 @@ def test_fixture_platform_numbers(tmp_path):
     assert spatial["platform"]["mass"] == 12.5
     assert spatial["platform"]["centre_of_mass"] == [0.02, -0.01, 0.05]
     assert spatial["platform"]["inertia"] == [0.31, 0.27, 0.22, 0.011, -0.007, 0.004]  # ref = "com": as written
-    assert spatial["tension"] == {"t_min": 10.0, "t_max": 1500.0}  # the tightest common bounds
+    # the pair most cables have, and cable 4's own force_max 1500 N as its bound
+    assert spatial["tension"] == {"t_min": 10.0, "t_max": 2000.0}
+    assert [c.get("t_max") for c in spatial["cables"]] == [None, None, None, 1500.0, None, None, None, None]
+    assert not any("t_min" in c for c in spatial["cables"])
+    assert spatial["cable"]["axial_stiffness"] == 1500.0 / STRAIN_AT_T_MAX  # scaled by the smallest force_max
+    low, high = load_model(str(_convert(tmp_path, SPATIAL))).tension_bounds()
+    assert list(low) == [10.0] * 8 and list(high) == [2000.0] * 3 + [1500.0] + [2000.0] * 4
     planar = tomllib.loads(_convert(tmp_path, PLANAR).read_text())
     assert planar["platform"]["motion"] == "planar" and planar["platform"]["plane"] == "vertical"
     assert planar["platform"]["centre_of_mass"] == [0.01, -0.02]  # (x, z)
