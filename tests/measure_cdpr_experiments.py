@@ -4,13 +4,14 @@ experiment at ``ideal-cable``, ``winch`` and ``sag`` run by ``cdrm-cosim run`` (
 run: RMS position error pooled over x, y, z (m), RMS rotation error over the rotation vector
 (rad), the largest position error (m), the range of the plant's cable tensions (N), the largest
 tilt (deg), the allocator's infeasible steps, and at ``winch`` the run's real-time factor
-(simulated over stepping time); a ``sag`` row equal to the ``winch`` row (weightless cables)
+(simulated over stepping time, the best of ``--repeat`` runs); a ``sag`` row equal to the ``winch`` row (weightless cables)
 is merged into it. ``--runs DIR`` tabulates runs made before (DIR/EXP-LEVEL/)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -50,6 +51,7 @@ def row(run: Path) -> list[str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, help="tabulate the runs in this folder instead of running them")
+    parser.add_argument("--repeat", type=int, default=3, help="runs at winch; the best real-time factor is shown (default 3)")
     args = parser.parse_args()
     folder = args.runs or Path(tempfile.mkdtemp(prefix="cdpr-experiments-"))
     print("| experiment | level | RMS position [m] | RMS rotation [rad] | max position error [m] | tensions [N] | "
@@ -59,13 +61,17 @@ def main() -> int:
         rows = {}
         for level in LEVELS:
             run = folder / f"{name}-{level}"
-            if args.runs is None:
-                subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", "run", str(EXPERIMENTS / f"{name}.toml"),
-                                "--fidelity", level, "--no-figures", "--out", str(run)], check=True,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            rows[level] = row(run)
-            if level != "winch":
-                rows[level][-1] = "–"
+            factors = []
+            for repeat in range(args.repeat if level == "winch" else 1):
+                if args.runs is None:
+                    if run.exists():
+                        shutil.rmtree(run)
+                    subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", "run", str(EXPERIMENTS / f"{name}.toml"),
+                                    "--fidelity", level, "--no-figures", "--out", str(run)], check=True,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                rows[level] = row(run)
+                factors.append(rows[level][-1])
+            rows[level][-1] = max(factors, key=lambda f: -1.0 if f == "–" else float(f)) if level == "winch" else "–"
         if rows["sag"][:-1] == rows["winch"][:-1]:
             rows = {"ideal-cable": rows["ideal-cable"], "winch, sag": rows["winch"]}
         for k, (level, cells) in enumerate(rows.items()):

@@ -69,3 +69,13 @@ def test_the_two_pass_search_finds_a_valley_between_its_coarse_samples():
     worst = int(np.argmin(margins))
     assert abs(worst - centre) < 25 and worst % 11 != 0  # the valley's floor lies off the coarse grid
     assert found.minimum == pytest.approx(margins[worst], abs=1e-8) and found.time_s == time[worst]
+
+
+def test_a_robot_without_a_capacity_margin_is_reported_without_one(tmp_path):
+    """stadium_camera4 (4 cables on a point, 6 wrench rows) has no capacity margin: its run is
+    reported, without a margin table."""
+    run = tmp_path / "camera"
+    assert cli.main(["run", str(EXPERIMENTS / "cdpr_stadium_camera4_rest_to_rest.toml"), "--no-figures", "--out",
+                     str(run), "--set", "experiment.duration=0.2"]) == 0
+    assert cli.main(["report", str(run), "--out", str(tmp_path / "report.md")]) == 0
+    assert "min capacity margin" not in (tmp_path / "report.md").read_text()

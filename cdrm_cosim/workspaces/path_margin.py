@@ -55,7 +55,9 @@ def plant_robot(metadata: dict, signal: str) -> str | None:
 def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin | None:
     """The minimum capacity margin over the rows of ``table`` (results.csv) of the pose
     ``signal`` (``SIGNAL[1..n_dof]`` columns), or None where the signal is not a robot plant's
-    pose (no robot, another number of columns, no finite row, a robot file no longer there)."""
+    pose (no robot, another number of columns, no finite row, a robot file no longer there), or
+    of a robot with fewer cables than wrench rows (it has no capacity margin: a suspended
+    point mass such as stadium_camera4)."""
     from cdrm_cosim.family import load_model
     from cdrm_cosim.figures import pretty_units
 
@@ -65,6 +67,8 @@ def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin 
     try:
         robot = load_model(robot_name)
     except ConfigError:
+        return None
+    if robot.n_cables < robot.n_wrench:
         return None
     columns = [f"{signal}[{k}]" for k in range(1, robot.n_dof + 1)]
     if not set(columns) <= set(table.columns) or f"{signal}[{robot.n_dof + 1}]" in table.columns:
