@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import piqp
+
 from cdrm_cosim.cable.bounds import per_cable
 from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into
 from cdrm_cosim.cable.warm_lp import OPTIMAL, WarmTensionLP

@@ -112,14 +112,18 @@ class TensionAllocator(PythonBlock):
                                                    self._last_feasible, self._flags, POLICIES.index(self.params.policy),
                                                    outputs["infeasible"], outputs["infeasible_count"],
                                                    outputs["failed_cable"]))
-        kernel = self.robot.allocation_kernel(self._method) if self._inputs_are_shared() else None
-        self._allocation = None if kernel is None else CompiledStep(kernel[0], (
-            self.inputs["q"], self.inputs["qd"], self.inputs["tau"], *kernel[1], self._tension, self._status))
+        self._allocation = self._compiled_allocation()
 
-    def _inputs_are_shared(self) -> bool:
-        """The allocation reads the shared inputs q, q̇, w (a subclass with other inputs
-        replaces :meth:`_allocate_step` and steps in Python)."""
-        return type(self)._allocate_step is TensionAllocator._allocate_step
+    def _compiled_allocation(self) -> CompiledStep | None:
+        """This step's allocation as a kernel writing the tensions and ``self._status`` (0
+        feasible), when the robot has one for the method (a subclass with other inputs gives its
+        own); None: :meth:`_allocate_step` in Python."""
+        kernel = self.robot.allocation_kernel(self._method)
+        if kernel is None:
+            return None
+        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
+        return CompiledStep(kernel[0], (inputs["q"], inputs["qd"], inputs["tau"], *kernel[1], self._tension,
+                                        self._status))
 
     @property
     def count(self) -> int:
@@ -127,8 +131,7 @@ class TensionAllocator(PythonBlock):
         return int(self._flags[0])
 
     def _allocate_step(self, tension: np.ndarray) -> int:
-        """This step's allocation into ``tension``: 0 when feasible (a subclass with other
-        inputs replaces it)."""
+        """This step's allocation into ``tension`` by a method with no kernel: 0 when feasible."""
         inputs = self.inputs
         return self._allocate(inputs["q"], inputs["qd"], inputs["tau"], self.params.friction, tension)
 

@@ -30,7 +30,14 @@ import numpy as np
 from numba import carray, njit
 
 from cdrm_cosim.blocks.base import Block
-from cdrm_cosim.blocks.compiled import DT, Address, CompiledStep, T, float64_pointer, int64_pointer
+from cdrm_cosim.blocks.compiled import (
+    DT,
+    Address,
+    CompiledStep,
+    T,
+    float64_pointer,
+    int64_pointer,
+)
 
 #: the largest hyperperiod (in base ticks) translated into one loop
 MAX_PHASES = 64
@@ -51,33 +58,14 @@ class RecordingObserver(Protocol):
     def record_rows(self, t_ns: np.ndarray, values: np.ndarray) -> None: ...
 
 
-# the loop's operations, compiled once and cached on disk (a generated loop compiles only its glue)
-@njit(cache=True)
-def _view(address, shape):
-    return carray(float64_pointer(address), shape)
-
-
-@njit(cache=True)
-def _view_int64(address, shape):
-    return carray(int64_pointer(address), shape)
-
-
-@njit(cache=True)
-def _strided_view(address, extent, shape, strides):
-    """A float64 array of ``shape`` and byte ``strides`` over ``extent`` elements at the address."""
-    return np.lib.stride_tricks.as_strided(carray(float64_pointer(address), (extent,)), shape, strides)
-
-
-@njit(cache=True)
-def _copy(target, source):
-    for i in range(target.shape[0]):
-        target[i] = source[i]
-
-
-@njit(cache=True)
-def _store(buffer, row, start, values):
-    for i in range(values.shape[0]):
-        buffer[row, start + i] = values[i]
+#: the names the generated source uses besides its kernels. Views, copies and stores are
+#: written out in the source rather than called: a cached helper called with each loop's own
+#: shapes and offsets would gain one specialisation per loop, and numba's cache is not safe for
+#: several processes compiling different specialisations of one function at once (numba issue
+#: #10128: two pytest-xdist workers, or Dask sweep workers, on a cold cache). For the same
+#: reason integers and booleans reach the kernels as values read from ``I`` (int64, bool),
+#: not as literals, so a kernel has the one signature its Python call gives it.
+_NAMES = {"carray": carray, "float64_pointer": float64_pointer, "int64_pointer": int64_pointer, "np": np}
 
 
 class _NotCompilable(Exception):
@@ -86,7 +74,7 @@ class _NotCompilable(Exception):
 
 class _Writer:
     """Numba source of one loop: views of the arrays it touches (their addresses in ``A``),
-    kernels as globals, floats in ``S``, integers as literals."""
+    kernels as globals, floats in ``S``, integers and booleans in ``I``."""
 
     def __init__(self) -> None:
         self.addresses: list[int] = []
@@ -94,8 +82,8 @@ class _Writer:
         self.view_lines: list[str] = []
         self.lines: list[str] = []
         self.scalars: list[float] = []
-        self.names: dict[str, object] = {"_view": _view, "_view_int64": _view_int64,
-                                          "_strided_view": _strided_view, "_copy": _copy, "_store": _store}
+        self.integers: list[int] = []
+        self.names: dict[str, object] = dict(_NAMES)
         self.objects: list[object] = []
         self.kernels: list[Callable] = []
         self.failures: list[tuple[CompiledStep, float]] = []
@@ -112,12 +100,12 @@ class _Writer:
             name = self.views[key] = f"v{len(self.views)}"
             address = self.address(key[0])
             if array.flags.c_contiguous:
-                view = "_view" if array.dtype == np.float64 else "_view_int64"
-                self.view_lines.append(f"    {name} = {view}({address}, {array.shape!r})")
-            else:
+                pointer = "float64_pointer" if array.dtype == np.float64 else "int64_pointer"
+                self.view_lines.append(f"    {name} = carray({pointer}({address}), {array.shape!r})")
+            else:  # a float64 array of its shape and byte strides over the elements it spans
                 extent = sum((n - 1) * stride for n, stride in zip(array.shape, array.strides)) // 8 + 1
-                self.view_lines.append(f"    {name} = _strided_view({address}, {extent}, {array.shape!r}, "
-                                       f"{array.strides!r})")
+                self.view_lines.append(f"    {name} = np.lib.stride_tricks.as_strided(carray(float64_pointer("
+                                       f"{address}), ({extent},)), {array.shape!r}, {array.strides!r})")
         return self.views[key]
 
     def object(self, value: np.random.Generator) -> str:
@@ -131,12 +119,13 @@ class _Writer:
         return f"A[{len(self.addresses) - 1}]"
 
     def literal(self, value) -> str:
-        """An integer or boolean as a constant of the source, a float as an entry of ``S`` (so
-        that loops differing only in their numbers share one compiled function)."""
-        if isinstance(value, (bool, np.bool_)):
-            return repr(bool(value))
-        if isinstance(value, (int, np.integer)):
-            return repr(int(value))
+        """A float as an entry of ``S``, an integer as one of ``I`` and a boolean as one of
+        ``I`` compared with 0 (so that loops differing only in their numbers share one compiled
+        function, and a kernel gets the types its Python call gives it)."""
+        if isinstance(value, (bool, np.bool_, int, np.integer)):
+            self.integers.append(int(value))
+            entry = f"I[{len(self.integers) - 1}]"
+            return f"({entry} != 0)" if isinstance(value, (bool, np.bool_)) else entry
         if isinstance(value, (float, np.floating)):
             self.scalars.append(float(value))
             return f"S[{len(self.scalars) - 1}]"
@@ -158,7 +147,7 @@ class _Writer:
     def copy(self, indent: str, target: np.ndarray, source: np.ndarray) -> None:
         if target.shape != source.shape or target.ndim != 1:
             raise _NotCompilable
-        self.lines.append(f"{indent}_copy({self.array(target)}, {self.array(source)})")
+        self.lines.append(f"{indent}{self.array(target)}[:] = {self.array(source)}")
 
     def step(self, indent: str, step: CompiledStep | tuple[CompiledStep, ...], dt: float) -> None:
         if isinstance(step, tuple):  # a block's step as kernels called in turn
@@ -198,6 +187,7 @@ class _Loop:
         self.objects = writer.objects
         self.addresses = np.array(writer.addresses, dtype=np.int64)
         self.scalars = np.array(writer.scalars, dtype=np.float64)
+        self.integers = np.array(writer.integers, dtype=np.int64)
         self.failures = writer.failures
         self.columns = columns
         self.width = columns[-1][1] if columns else 0
@@ -239,7 +229,7 @@ class CompiledTicks:
         else:
             recorded = np.flatnonzero(masks[0] if len(masks) == 1 else np.logical_or.reduce(masks))
         buffer = np.empty((recorded.size, loop.width))
-        done, failed, status, rows = loop.driver(loop.addresses, loop.scalars, ticks, (t_ns // self._tick) % self._phases, t_ns,
+        done, failed, status, rows = loop.driver(loop.addresses, loop.scalars, loop.integers, ticks, (t_ns // self._tick) % self._phases, t_ns,
                                                  recorded, buffer, *loop.objects)
         ticks_recorded = recorded[:rows]
         for observer, mask, (start, stop) in zip(self._observers, masks, loop.columns):
@@ -259,7 +249,7 @@ class CompiledTicks:
         cache, or a compile), so that the first stretch does not."""
         loop = self._loop() if self.usable else None
         if loop is not None:  # a call of no ticks: numba compiles or loads it for these argument types
-            loop.driver(loop.addresses, loop.scalars, 0, 0, 0, np.zeros(0, dtype=np.int64), np.empty((0, loop.width)),
+            loop.driver(loop.addresses, loop.scalars, loop.integers, 0, 0, 0, np.zeros(0, dtype=np.int64), np.empty((0, loop.width)),
                         *loop.objects)
 
     def _loop(self) -> _Loop | None:
@@ -298,7 +288,9 @@ class CompiledTicks:
             writer.lines.append(f"{indent}if j < m and recorded[j] == k:")
             offset = 0
             for array in arrays:
-                writer.lines.append(f"{indent}    _store(buffer, j, {offset}, {writer.array(array)})")
+                if array.ndim != 1:
+                    raise _NotCompilable
+                writer.lines.append(f"{indent}    buffer[j, {offset}:{offset + array.size}] = {writer.array(array)}")
                 offset += array.size
             writer.lines.append(f"{indent}    j += 1")
             for copies, step, dt in stepping:
@@ -308,7 +300,7 @@ class CompiledTicks:
             if not publish and not feedthrough and not stepping and self._phases > 1:
                 writer.lines.append(f"{indent}pass")
         source = "\n".join([
-            f"def loop(A, S, ticks, phase, t0_ns, recorded, buffer{''.join(f', O{i}' for i in range(len(writer.objects)))}):",
+            f"def loop(A, S, I, ticks, phase, t0_ns, recorded, buffer{''.join(f', O{i}' for i in range(len(writer.objects)))}):",
             *writer.view_lines,
             "    j = 0", "    m = recorded.shape[0]", "    status = 0",
             "    for k in range(ticks):",
@@ -355,7 +347,8 @@ def _driver(source: str, names: dict[str, object]) -> Callable:
         digest.update(Path(module.__file__).read_bytes())
     text = "\n".join(["# generated by cdrm_cosim.orchestrator.compiled: one compiled tick loop",
                        "from numba import njit",
-                       "from cdrm_cosim.orchestrator.compiled import _copy, _store, _strided_view, _view, _view_int64",
+                       "import numpy as np", "from numba import carray",
+                       "from cdrm_cosim.blocks.compiled import float64_pointer, int64_pointer",
                        *imports, "", "", "@njit(cache=True)", source])
     directory = loop_cache()
     path = directory / f"loop_{digest.hexdigest()[:24]}.py"

@@ -15,7 +15,11 @@ from numba import njit
 from cdrm_cosim.cable.elimination import allocate_determined_into
 from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into
 from cdrm_cosim.cable.two_redundancy import allocate_two_redundancy_into
-from plant_models.families.cdpr.parameters import SMALL_ANGLE, pulley_exit, rotation_matrix
+from plant_models.families.cdpr.parameters import (
+    SMALL_ANGLE,
+    pulley_exit,
+    rotation_matrix,
+)
 
 _JIT = dict(cache=True, fastmath=False, error_model="numpy")
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import CompiledStep
 from cdrm_cosim.blocks.python_block import register_block
 from cdrm_cosim.cable.allocator import POLICIES, TensionAllocator
 from cdrm_cosim.families.kntu import kernels
@@ -55,11 +56,9 @@ class KntuInternalForce(TensionAllocator):
             Port("b_hat", 5, "m,m,m,m2,m2", "kinematic parameter estimate (x_A, y_A, R_B, x_A R_B, y_A R_B)"),
         ), self.output_ports_of(robot) + (Port("internal", 4, "N", "internal forces Q in the null space of Ĵᵀ"),)
 
-    def initialize(self, t0: float) -> None:
-        super().initialize(t0)
+    def _compiled_allocation(self) -> CompiledStep:
+        """Ĵᵀ and the closed form in one kernel (:func:`~cdrm_cosim.families.kntu.kernels.internal_force_into`)."""
         inputs, robot = self.inputs, self.robot  # final here: the orchestrator has aliased the connected inputs
-        self._arguments = (inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"], robot.geometry_rows,
-                           *robot.tension_bounds(), self._jacobian_t, self.outputs["tension"], self.outputs["internal"])
-
-    def _allocate_step(self, tension: np.ndarray) -> int:
-        return kernels.internal_force_into(*self._arguments)
+        return CompiledStep(kernels.internal_force_into, (
+            inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"], robot.geometry_rows,
+            *robot.tension_bounds(), self._jacobian_t, self.outputs["tension"], self.outputs["internal"], self._status))

@@ -100,11 +100,12 @@ def kinematic_adaptation_step(sliding, x, lengths, internal, geometry, gamma, dt
 
 
 @njit(**_JIT)
-def internal_force_into(wrench, x, lengths, b, geometry, t_min, t_max, structure, tension, internal):
-    """The internal-force block's step in one call: Ĵᵀ from the measured pose and lengths and
-    b̂, then τ = t̄ + Q with −Ĵᵀτ = f (``structure`` scratch, 3 × 4). Returns 0 when feasible."""
+def internal_force_into(wrench, x, lengths, b, geometry, t_min, t_max, structure, tension, internal, status):
+    """The internal-force block's allocation in one call: Ĵᵀ from the measured pose and lengths
+    and b̂, then τ = t̄ + Q with −Ĵᵀτ = f (``structure`` scratch, 3 × 4); ``status[0]`` 0 when
+    feasible, else 1."""
     jacobian_transpose_into(x, lengths, b, geometry, structure)
     for r in range(3):
         for c in range(4):
             structure[r, c] = -structure[r, c]
-    return allocate_one_redundancy_into(structure, wrench, t_min, t_max, tension, internal)
+    status[0] = allocate_one_redundancy_into(structure, wrench, t_min, t_max, tension, internal)

@@ -48,7 +48,8 @@ class KntuRobot(CableRobot):
                                               g.frame_width * g.attachment_radius,
                                               g.frame_height * g.attachment_radius])
         #: rows θ_Bi (rad), s_x, s_y of the winches A_i = (s_x x_A/2, s_y y_A/2): the kernels' geometry
-        self.geometry_rows = np.vstack((self.attachment_angles, np.array(WINCH_SIGNS).T))
+        #: (C-contiguous: the Python steps and the compiled loop then give the kernels one signature)
+        self.geometry_rows = np.ascontiguousarray(np.vstack((self.attachment_angles, np.array(WINCH_SIGNS).T)))
         #: the dynamic parameters a = (m, I_z) of Y_D (kg, kg·m²)
         self.dynamic_parameters = np.array([params.inertia.mass, params.inertia.inertia_z])
 
