@@ -40,6 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from cdrm_cosim.cable.elimination import eliminate
+
 from cdrm_cosim.family import load_model
 
 DURATION = 5.0  #: s
@@ -81,47 +83,22 @@ def trajectory(disturbance: float = 10.0, n_steps: int | None = None,
 @njit(cache=True, fastmath=False, error_model="numpy")
 def null_space_into(structure, force, null, particular):
     """A basis N of A's null space (n_cables × (n_cables − n_dof)) and a particular solution
-    t_p of A t_p = w, by Gauss-Jordan elimination with complete pivoting: the pivot columns
-    are basic, each free cable gives one column of N (1 at that cable). Returns 1 when A is
-    rank-deficient, else 0."""
+    t_p of A t_p = w, by the Gauss-Jordan elimination with complete pivoting of
+    :func:`~cdrm_cosim.cable.elimination.eliminate`: the pivot columns are basic, each free
+    cable gives one column of N (1 at that cable). Returns 1 when A is rank-deficient, else 0."""
     n, c = structure.shape
-    work = np.empty((n, c + 1))
-    work[:, :c] = structure
-    work[:, c] = force
-    row_of = np.full(c, -1)
-    for k in range(n):
-        best, pivot_row, pivot_col = 0.0, -1, -1
-        for j in range(c):
-            if row_of[j] < 0:
-                for i in range(k, n):
-                    value = abs(work[i, j])
-                    if value > best:
-                        best, pivot_row, pivot_col = value, i, j
-        if best == 0.0:
-            return 1
-        if pivot_row != k:
-            for j in range(c + 1):
-                work[k, j], work[pivot_row, j] = work[pivot_row, j], work[k, j]
-        scale = 1.0 / work[k, pivot_col]
-        for j in range(c + 1):
-            work[k, j] *= scale
+    free = c - n
+    reduced, basis, order = np.empty((n, c + 1)), np.empty((n, free + 1)), np.empty(c, dtype=np.int64)
+    if not eliminate(structure, force, reduced, basis, order):
+        return 1
+    null[:, :] = 0.0
+    for k in range(free):
+        null[order[n + k], k] = 1.0
+        particular[order[n + k]] = 0.0
         for i in range(n):
-            if i != k:
-                factor = work[i, pivot_col]
-                if factor != 0.0:
-                    for j in range(c + 1):
-                        work[i, j] -= factor * work[k, j]
-        row_of[pivot_col] = k
-    column = 0
-    for j in range(c):
-        if row_of[j] < 0:
-            for i in range(c):
-                null[i, column] = -work[row_of[i], j] if row_of[i] >= 0 else 0.0
-            null[j, column] = 1.0
-            particular[j] = 0.0
-            column += 1
-        else:
-            particular[j] = work[row_of[j], c]
+            null[order[i], k] = basis[i, k]
+    for i in range(n):
+        particular[order[i]] = basis[i, free]
     return 0
 
 
