@@ -44,48 +44,40 @@ def _crossing(lines, p, q):
 
 
 @njit(**_JIT)
-def _cheapest_feasible_crossing(lines, cable, cost0, cost1, tolerance):
-    """The crossing of two cables' bound lines within every bound (to ``tolerance``) of least
-    cost g·λ: (λ_0, λ_1, p, q), p = −1 when there is none. A crossing no cheaper than the best
-    so far is not checked; the check stops at the first violated bound."""
-    m = lines.shape[0]
-    best_cost, best0, best1, best_p, best_q = np.inf, 0.0, 0.0, -1, -1
-    for p in range(m):
-        for q in range(p + 1, m):
-            if cable[q] == cable[p]:
-                continue
-            l0, l1 = _crossing(lines, p, q)
-            value = cost0 * l0 + cost1 * l1
-            if not value < best_cost:  # also a NaN crossing
-                continue
-            inside = True
-            for k in range(m):
-                if lines[k, 0] * l0 + lines[k, 1] * l1 - lines[k, 2] > tolerance:
-                    inside = False
-                    break
-            if inside:
-                best_cost, best0, best1, best_p, best_q = value, l0, l1, p, q
-    return best0, best1, best_p, best_q
+def _violates(lines, l0, l1, tolerance):
+    """Whether λ breaks a bound by more than ``tolerance`` (stopping at the first one)."""
+    for k in range(lines.shape[0]):
+        if lines[k, 0] * l0 + lines[k, 1] * l1 - lines[k, 2] > tolerance:
+            return True
+    return False
 
 
 @njit(**_JIT)
-def _least_violating_crossing(lines, cable):
-    """The crossing whose worst bound violation is least (an infeasible step's answer):
-    (λ_0, λ_1, p, q), p = −1 when no two lines cross."""
+def _best_crossing(lines, cable, cost0, cost1, tolerance, feasible):
+    """Over the crossings of two cables' bound lines: with ``feasible`` the one within every
+    bound (to ``tolerance``) of least cost g·λ (a crossing no cheaper than the best so far is
+    not checked), else the one whose worst bound violation is least (an infeasible step's
+    answer). (λ_0, λ_1, p, q), p = −1 when there is none."""
     m = lines.shape[0]
-    best_violation, best0, best1, best_p, best_q = np.inf, 0.0, 0.0, -1, -1
+    best, best0, best1, best_p, best_q = np.inf, 0.0, 0.0, -1, -1
     for p in range(m):
         for q in range(p + 1, m):
             if cable[q] == cable[p]:
                 continue
             l0, l1 = _crossing(lines, p, q)
-            if np.isnan(l0):
-                continue
-            worst = -np.inf
-            for k in range(m):
-                worst = max(worst, lines[k, 0] * l0 + lines[k, 1] * l1 - lines[k, 2])
-            if worst < best_violation:
-                best_violation, best0, best1, best_p, best_q = worst, l0, l1, p, q
+            if feasible:
+                score = cost0 * l0 + cost1 * l1
+                if not score < best or _violates(lines, l0, l1, tolerance):  # not cheaper (or NaN), or outside
+                    continue
+            else:
+                if np.isnan(l0):
+                    continue
+                score = -np.inf
+                for k in range(m):
+                    score = max(score, lines[k, 0] * l0 + lines[k, 1] * l1 - lines[k, 2])
+                if not score < best:
+                    continue
+            best, best0, best1, best_p, best_q = score, l0, l1, p, q
     return best0, best1, best_p, best_q
 
 
@@ -121,10 +113,10 @@ def allocate_two_redundancy_into(structure, force, t_min, t_max, tension):
     for r in range(n):
         cost0 += basis[r, 0]
         cost1 += basis[r, 1]
-    best0, best1, best_p, best_q = _cheapest_feasible_crossing(lines, cable, cost0, cost1, tolerance)
+    best0, best1, best_p, best_q = _best_crossing(lines, cable, cost0, cost1, tolerance, True)
     feasible = best_p >= 0
     if not feasible:
-        best0, best1, best_p, best_q = _least_violating_crossing(lines, cable)
+        best0, best1, best_p, best_q = _best_crossing(lines, cable, cost0, cost1, tolerance, False)
     for r in range(c):
         if r < n:
             tension[order[r]] = basis[r, 2] + basis[r, 0] * best0 + basis[r, 1] * best1
