@@ -20,7 +20,6 @@ compiled loop, and by the Python loop), and the ratios.
 from __future__ import annotations
 
 import argparse
-import ctypes
 import os
 import shutil
 import subprocess
