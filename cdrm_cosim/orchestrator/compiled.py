@@ -192,6 +192,12 @@ class _Loop:
         self.columns = columns
         self.width = columns[-1][1] if columns else 0
 
+    def call(self, ticks: int, phase: int, t0_ns: int, recorded: np.ndarray, buffer: np.ndarray) -> tuple:
+        """Run ``ticks`` ticks from ``t0_ns`` (phase ``phase`` of the hyperperiod), recording the
+        ticks ``recorded`` into ``buffer``: (ticks done, failed step or −1, status, rows)."""
+        return self.driver(self.addresses, self.scalars, self.integers, ticks, phase, t0_ns, recorded, buffer,
+                           *self.objects)
+
 
 class CompiledTicks:
     """Runs the stretches of a simulation's ticks that it can in a compiled loop (see the
@@ -229,8 +235,7 @@ class CompiledTicks:
         else:
             recorded = np.flatnonzero(masks[0] if len(masks) == 1 else np.logical_or.reduce(masks))
         buffer = np.empty((recorded.size, loop.width))
-        done, failed, status, rows = loop.driver(loop.addresses, loop.scalars, loop.integers, ticks, (t_ns // self._tick) % self._phases, t_ns,
-                                                 recorded, buffer, *loop.objects)
+        done, failed, status, rows = loop.call(ticks, (t_ns // self._tick) % self._phases, t_ns, recorded, buffer)
         ticks_recorded = recorded[:rows]
         for observer, mask, (start, stop) in zip(self._observers, masks, loop.columns):
             mine = mask[ticks_recorded]
@@ -249,8 +254,7 @@ class CompiledTicks:
         cache, or a compile), so that the first stretch does not."""
         loop = self._loop() if self.usable else None
         if loop is not None:  # a call of no ticks: numba compiles or loads it for these argument types
-            loop.driver(loop.addresses, loop.scalars, loop.integers, 0, 0, 0, np.zeros(0, dtype=np.int64), np.empty((0, loop.width)),
-                        *loop.objects)
+            loop.call(0, 0, 0, np.zeros(0, dtype=np.int64), np.empty((0, loop.width)))
 
     def _loop(self) -> _Loop | None:
         steps = [block.compiled_step() for block in self._blocks]
