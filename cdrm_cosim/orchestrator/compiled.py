@@ -147,7 +147,7 @@ class _Writer:
     def copy(self, indent: str, target: np.ndarray, source: np.ndarray) -> None:
         if target.shape != source.shape or target.ndim != 1:
             raise _NotCompilable
-        self.lines.append(f"{indent}{self.array(target)}[:] = {self.array(source)}")
+        self.lines += _element_copy(indent, f"{self.array(target)}[e]", f"{self.array(source)}[e]", target.size)
 
     def step(self, indent: str, step: CompiledStep | tuple[CompiledStep, ...], dt: float) -> None:
         if isinstance(step, tuple):  # a block's step as kernels called in turn
@@ -165,6 +165,14 @@ class _Writer:
         self.failures.append((step, dt))
         self.lines += [f"{indent}status = {call}", f"{indent}if status != 0:",
                        f"{indent}    return k, {len(self.failures) - 1}, status, j"]
+
+
+def _element_copy(indent: str, target: str, source: str, size: int) -> list[str]:
+    """``target = source`` for e = 0 … size − 1, element by element: a slice assignment
+    (``a[:] = b``) would make numba compile its shape-mismatch error message, string formatting
+    included, about 4 s in every process that compiles a loop (the shapes agree here by
+    construction)."""
+    return [f"{indent}for e in range({size}):", f"{indent}    {target} = {source}"]
 
 
 def _compiled_step(step: Callable) -> CompiledStep | tuple[CompiledStep, ...]:
@@ -294,7 +302,8 @@ class CompiledTicks:
             for array in arrays:
                 if array.ndim != 1:
                     raise _NotCompilable
-                writer.lines.append(f"{indent}    buffer[j, {offset}:{offset + array.size}] = {writer.array(array)}")
+                writer.lines += _element_copy(indent + "    ", f"buffer[j, {offset} + e]", f"{writer.array(array)}[e]",
+                                              array.size)
                 offset += array.size
             writer.lines.append(f"{indent}    j += 1")
             for copies, step, dt in stepping:
