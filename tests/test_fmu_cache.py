@@ -216,3 +216,38 @@ def test_prune_removes_the_entries_unused_for_days(tmp_path, capsys):
     assert cli.main(["export-fmus", "--prune", "0", "--out", str(cache)]) == 0  # 0: every entry
     assert not reused.parent.exists() and (foreign / "notes.txt").is_file()
     assert cli.main(["export-fmus", "--prune", "-1", "--out", str(cache)]) == 2
+
+
+_WAITING_CHILD = """
+import sys
+from plant_models.fmugen import build, cached_fmu
+from plant_models.fmugen.examples import first_order_lag
+real_lock, real_archive = build._entry_lock, build._archive_bytes
+def announced(path):
+    print("waiting", flush=True)
+    return real_lock(path)
+def counted(*args):
+    print("compiled", flush=True)
+    return real_archive(*args)
+build._entry_lock, build._archive_bytes = announced, counted
+print(cached_fmu(first_order_lag(), sys.argv[1]), flush=True)
+"""
+
+
+def test_a_process_waiting_for_an_entry_being_built_reuses_it(tmp_path):
+    """Two processes needing one FMU at once (xdist workers, sweep workers) compile it once:
+    a child finding no entry waits on the entry's lock, held here while this process builds
+    the entry, and then takes the built FMU instead of compiling its own."""
+    import subprocess
+    import sys
+
+    path = cache_path(first_order_lag(), tmp_path)
+    with fmugen_build._entry_lock(path):
+        child = subprocess.Popen([sys.executable, "-c", _WAITING_CHILD, str(tmp_path)], stdout=subprocess.PIPE,
+                                 text=True, cwd=REPO)
+        assert child.stdout.readline() == "waiting\n"  # it found no entry and asks for the lock
+        built = fmugen_build._write_fmu(first_order_lag(), fmugen_build.generate(first_order_lag(), 2), path, "gcc")
+        before = built.stat().st_mtime_ns
+    rest, _ = child.communicate(timeout=120)
+    assert child.returncode == 0 and rest.splitlines() == [str(path)]  # no "compiled" line
+    assert built.stat().st_mtime_ns == before

@@ -378,7 +378,36 @@ def cached_fmu(defn: PlantDefinition, cache_dir: str | os.PathLike, *, write: bo
         return path
     if not write:
         return _write_fmu(defn, gen, _private_dir() / path.parent.name / path.name, cc)
-    return _write_fmu(defn, gen, path, cc)
+    with _entry_lock(path):
+        if not force and verify_fmu(path) and fmu_content_hash(path) == gen.content_hash:
+            return path  # built by another process while this one waited
+        return _write_fmu(defn, gen, path, cc)
+
+
+@contextlib.contextmanager
+def _entry_lock(fmu_path: Path):
+    """An exclusive lock on a cache entry while it is built (a file in ``<cache>/.locks/``), so
+    that processes needing the same FMU at once (pytest-xdist or sweep workers) compile it once
+    and the others reuse it; where no lock can be taken (no ``fcntl``, a read-only cache) they
+    build side by side, their files appearing by atomic rename."""
+    handle, lock = None, fmu_path.parent.parent / ".locks" / f"{fmu_path.parent.name}.lock"
+    try:
+        import fcntl
+
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(lock, "a")  # noqa: SIM115 (closed below)
+        fcntl.flock(handle, fcntl.LOCK_EX)
+    except (ImportError, OSError):
+        if handle is not None:
+            handle.close()
+            handle = None
+    try:
+        yield
+    finally:
+        if handle is not None:  # the entry is complete (or failed): a waiting process rechecks it
+            with contextlib.suppress(OSError):
+                lock.unlink()
+            handle.close()  # releases the lock
 
 
 def _mark_used(fmu_path: Path) -> None:
