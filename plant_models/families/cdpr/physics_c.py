@@ -99,7 +99,11 @@ static int cd_frame(const double *p, const double *rc, const double *vc, const d
 
 /* swivelling pulley: the cable arrives at D along the unit axis a, the pulley (radius r)
    swivels about a to hold B in its plane; the tangent point T and the wrap angle beta into
-   tp and *beta; 0, or 1 if B is on the axis or inside the pulley's circle */
+   tp and *beta; 0, or 1 if B is on the axis or inside the pulley's circle.
+   In the pulley plane B is at (rho, along) from the centre, d = |(rho, along)|; the wrap angle
+   is beta = A - theta with A = acos(-r/d) and theta = atan2(along, rho), so cos(beta) and
+   sin(beta) follow from cos A = -r/d, sin A = sqrt(d^2 - r^2)/d, cos theta = rho/d and
+   sin theta = along/d without a trigonometric call, and beta itself from one atan2 (in [0, 2 pi)). */
 static int cd_pulley(const double *D, const double *a, double r, const double *B, double *tp, double *beta)
 {
     const double v0 = B[0] - D[0], v1 = B[1] - D[1], v2 = B[2] - D[2];
@@ -108,12 +112,13 @@ static int cd_pulley(const double *D, const double *a, double r, const double *B
     const double dist = sqrt(p0 * p0 + p1 * p1 + p2 * p2);
     if (dist < CD_COINCIDENT) return 1;
     const double e0 = p0 / dist, e1 = p1 / dist, e2 = p2 / dist;
-    const double rho = dist - r, d = sqrt(rho * rho + along * along);
-    if (!(d > r)) return 1;
-    double b = acos(-r / d) - atan2(along, rho);
-    b = fmod(b, CD_TWO_PI);
+    const double rho = dist - r, d2 = rho * rho + along * along;
+    if (!(d2 > r * r)) return 1;
+    const double tangent = sqrt(d2 - r * r);  /* the straight segment's length */
+    const double cb = (tangent * along - r * rho) / d2, sb = (tangent * rho + r * along) / d2;
+    double b = atan2(sb, cb);
     if (b < 0.0) b += CD_TWO_PI;
-    const double cc = r * (1.0 - cos(b)), ss = r * sin(b);
+    const double cc = r * (1.0 - cb), ss = r * sb;
     tp[0] = D[0] + cc * e0 + ss * a[0]; tp[1] = D[1] + cc * e1 + ss * a[1]; tp[2] = D[2] + cc * e2 + ss * a[2];
     *beta = b;
     return 0;
