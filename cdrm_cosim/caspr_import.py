@@ -69,8 +69,9 @@ TORQUE_MARGIN = 1.5
 STRAIN_AT_T_MAX = 0.005
 #: cable damping D = damping_time · K (s)
 DEFAULT_DAMPING_TIME = 2.0e-3
-#: the plant's RK4 substeps tried, largest first (s); the first with ω h below the limits is taken
-STEP_LADDER = (1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1e-5)
+#: the plant's RK4 substeps tried, largest first (s): 1 ms divided by 1, 2, 4, 5, 10, 20, 40, 50
+#: and 100 (a whole number of substeps per 1-ms tick); the first with ω h below the limits is taken
+STEP_LADDER = (1e-3, 5e-4, 2.5e-4, 2e-4, 1e-4, 5e-5, 2.5e-5, 2e-5, 1e-5)
 #: exits that coincide (closer than the family's 1 µm) are spread this far apart (m), along the
 #: direction between their cables' attachments: the robot file needs distinct exits
 SPLIT_EXITS = 1.0e-3
