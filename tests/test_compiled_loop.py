@@ -68,19 +68,22 @@ def test_the_compiled_loop_takes_the_ticks_it_can():
 @pytest.mark.parametrize("name, level", [("kntu_generic_pd", "winch"), ("cdpr_cogiro_rest_to_rest", "winch"),
                                          ("cdpr_spatial8_adaptive", None), ("cdpr_spatial8_pd", "split"),
                                          ("cdpr_nist_robocrane_rest_to_rest", "sag"),
-                                         ("cdpr_stadium_camera4_circle", "winch")])
-def test_the_generic_robots_loops_run_compiled(name, level):
+                                         ("cdpr_stadium_camera4_circle", "winch"), ("cdrm8_adaptive_vs_pid", None)])
+def test_the_loops_run_compiled(name, level):
     """The generic controllers, the closed-form allocations (direct, null space, polygon), the
-    motor and tension loops and the sources have compiled steps: every tick but the final one runs in the compiled
-    loop, after at most the first 64 (a block whose first step prepares its kernel)."""
+    motor and tension loops and the sources have compiled steps, and so have the CDRM's adaptive
+    controller, recursive allocation and cable state: in every loop of the experiment every
+    tick but the final one runs in the compiled loop, after at most the first 64 (a block whose
+    first step prepares its kernel)."""
     path = next(p for p in EXPERIMENTS if p.stem == name)
-    simulation = load_experiment(path, ["experiment.duration=0.5"], level).parts[0].simulation
-    simulation.setup()
-    try:
-        simulation.run(500 * simulation.tick_ns)
-    finally:
-        simulation.terminate()
-    assert 500 - 64 <= simulation.compiled_ticks <= 500
+    for part in load_experiment(path, ["experiment.duration=0.5"], level).parts:
+        simulation = part.simulation
+        simulation.setup()
+        try:
+            simulation.run(500 * simulation.tick_ns)
+        finally:
+            simulation.terminate()
+        assert 500 - 64 <= simulation.compiled_ticks <= 500, part.name
 
 
 def test_a_stop_inside_a_compiled_stretch_ends_as_in_python(tmp_path):

@@ -118,7 +118,7 @@ class TensionAllocator(PythonBlock):
         """This step's allocation as a kernel writing the tensions and ``self._status`` (0
         feasible), when the robot has one for the method (a subclass with other inputs gives its
         own); None: :meth:`_allocate_step` in Python."""
-        kernel = self.robot.allocation_kernel(self._method)
+        kernel = self.robot.allocation_kernel(self._method, self.params.friction)
         if kernel is None:
             return None
         inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs

@@ -187,11 +187,12 @@ class CableRobot(ABC):
 
         return step
 
-    def allocation_kernel(self, method: str) -> tuple[Callable, tuple] | None:
+    def allocation_kernel(self, method: str, friction: bool = True) -> tuple[Callable, tuple] | None:
         """The per-tick allocation of ``method`` as a numba kernel and its model arguments,
         ``kernel(q, qd, force, *arguments, tension, status)`` writing the tensions (N) and
-        ``status[0]`` (0 feasible, else 1) as :meth:`allocation_step` would, for the allocator's
-        compiled step; None (the default): that method steps in Python."""
+        ``status[0]`` (0 feasible, else nonzero) as :meth:`allocation_step` would with
+        ``with_friction = friction``, for the allocator's compiled step; None (the default):
+        that method steps in Python."""
         return None
 
     def required_tensions(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0,

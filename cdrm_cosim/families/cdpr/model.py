@@ -199,9 +199,10 @@ class CdprRobot(CableRobot):
         objective = float(tension.sum()) if method == "polygon" else float(tension @ tension)
         return AllocationResult(tension, "infeasible" if status[0] else "ok", objective, method, torque=force)
 
-    def allocation_kernel(self, method: str):
+    def allocation_kernel(self, method: str, friction: bool = True):
         """The closed forms: ``kernels.closed_form_allocation`` (the structure matrix and the
-        closed form of :attr:`loaded_rows` rows in one call); the solvers: None."""
+        closed form of :attr:`loaded_rows` rows in one call; no cable friction, so ``friction``
+        changes nothing); the solvers: None."""
         if method not in _CLOSED_FORMS:
             return None
         return kernels.closed_form_allocation, (*self._geometry, *self._work, np.empty((self.n_wrench, self.n_cables)),

@@ -26,7 +26,8 @@ given as 1 entry (all), 4 entries (per parameter kind, ``cdrm_regressor.KINDS``:
 first moment, inertia, friction) or p entries; Γ = 0 switches adaptation off (a PD + θ̂(0)
 feed-forward). θ̂(0): ``theta0 = "zero"`` (the paper's test) or ``"nominal"`` (θ of the
 ``robot`` file, with ``nominal_payload`` kg at the tip). The regressor and the update run in
-one numba kernel (``cdrm_regressor_kernels.adaptive_step``), allocation-free: ≈ 4 µs per
+one numba kernel (``regressor_kernels.adaptive_block_step``; the compiled tick loop calls it
+too), allocation-free: ≈ 4 µs per
 step at 8 DOF, ≈ 9 µs at 16 DOF.
 
 Gains that work for cdrm8 on the joint-torque plant at 1 kHz, θ̂(0) = 0, the reference motion
@@ -44,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import DT, CompiledStep
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.families.cdrm import regressor as reg
 from cdrm_cosim.families.cdrm import regressor_kernels as kernels
@@ -147,15 +149,22 @@ class AdaptiveController(PythonBlock):
         self.outputs["theta_hat"][:] = self._theta
         for name in ("tau", "s_norm", "joint_error"):
             self.outputs[name][:] = 0.0
+        self._compiled = CompiledStep(kernels.adaptive_block_step, self._arguments(DT))  # inputs final here
+
+    def _arguments(self, dt) -> tuple:
+        i, o = self.inputs, self.outputs
+        return (o["theta_hat"], o["s_norm"], o["tau"], self._theta, o["joint_error"], i["q"], i["qd"],
+                i["q_desired"], i["qd_desired"], i["qdd_desired"], self._lambda, self._kd, self._gamma, self._lower,
+                self._upper, dt, self._y, self._work, self._qd_r, self._qdd_r, self._s, self._gravity,
+                self._link_pitch)
 
     def step(self, t: float, dt: float) -> None:
-        i, o = self.inputs, self.outputs
-        o["theta_hat"][:] = self._theta  # the estimate this step's τ uses
-        o["s_norm"][0] = kernels.adaptive_step(
-            o["tau"], self._theta, o["joint_error"], i["q"], i["qd"], i["q_desired"], i["qd_desired"],
-            i["qdd_desired"], self._lambda, self._kd, self._gamma, self._lower, self._upper, dt,
-            self._y, self._work, self._qd_r, self._qdd_r, self._s, self._gravity, self._link_pitch,
-        )
+        kernels.adaptive_block_step(*self._arguments(dt))
+
+    def compiled_step(self) -> CompiledStep:
+        """:func:`~cdrm_cosim.families.cdrm.regressor_kernels.adaptive_block_step`, the kernel
+        :meth:`step` calls."""
+        return self._compiled
 
     @property
     def theta(self) -> np.ndarray:

@@ -199,6 +199,13 @@ def cable_state_into(n_joints, disc_offset, cable_geometry, q, qd, out):
 
 
 @njit(**_JIT)
+def cable_state_step(q, qd, n_joints, disc_offset, cable_geometry, out):
+    """:func:`cable_state_into` in the protocol's argument order (q, q̇, model…, out): the motor
+    loop's compiled step."""
+    cable_state_into(n_joints, disc_offset, cable_geometry, q, qd, out)
+
+
+@njit(**_JIT)
 def cable_jacobian(q, n_joints, disc_offset, hole_y, hole_z):
     """J_L = ∂L/∂q (3N, 2N), differentiated analytically from the length formula (Eq. 8)."""
     geometry = crossing_geometry(q, n_joints, disc_offset, hole_y, hole_z)
@@ -573,6 +580,13 @@ def allocate_tensions_into(q, qd, tau, scalars, hole_y, hole_z, with_friction, t
     friction = scalars[2] if with_friction else 0.0
     matrix = segment_torque_matrix(q, qd, friction, scalars[3], q.shape[0] // 2, scalars[1], hole_y, hole_z)
     return allocate_recursive_into(matrix, tau, scalars[5], scalars[6], tension)
+
+
+@njit(**_JIT)
+def allocation_step(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension, status):
+    """:func:`allocate_tensions_into` in the protocol's form: the tensions (N) and ``status[0]``,
+    the first failed universal joint (1-based) or 0: the allocator block's step."""
+    status[0] = allocate_tensions_into(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension)[1]
 
 
 # --- the whole inverse-dynamics chain in one call ------------------------------------------------

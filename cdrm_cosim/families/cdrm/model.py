@@ -13,7 +13,6 @@ Joint order: u1 pitch, u1 yaw, u2 pitch, ...; cable c = 3(k-1) + (j-1) drives jo
 
 from __future__ import annotations
 
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -80,10 +79,9 @@ class CdrmRobot(CableRobot):
             joint_viscous=f.joint_viscous, t_min=self.t_min, t_max=self.t_max,
         )
         self._scalars = np.array([values[name] for name in kernels.SCALARS])
-        #: L(q) and J_L(q) q̇ into a (2, n_cables) array in one compiled call (the protocol's
-        #: ``cable_state_into``, bound to this robot's geometry)
-        self.cable_state_into = partial(kernels.cable_state_into, n, a,
-                                        np.array([self._hole_y, self._hole_z, self.home_cable_length]))
+        #: the crossing geometry's arguments: joints, disc offset (m), rows hole y, hole z and
+        #: home cable length (m)
+        self._cable_state_model = (n, a, np.array([self._hole_y, self._hole_z, self.home_cable_length]))
         self.home_screws = np.zeros((6, self.n_dof))
         for i in range(n):
             centre = np.array([i * g.link_pitch, 0.0, 0.0])
@@ -119,6 +117,14 @@ class CdrmRobot(CableRobot):
         return kernels.cable_lengths(
             self._q(q), self.n_joints, g.disc_offset, self._hole_y, self._hole_z, self.home_cable_length
         )
+
+    def cable_state_into(self, q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
+        """L(q) and J_L(q) q̇ into ``out`` (2 × n_cables, m and m/s) in one compiled call."""
+        kernels.cable_state_step(q, qd, *self._cable_state_model, out)
+
+    def cable_state_kernel(self):
+        """``kernels.cable_state_step`` and this robot's crossing geometry."""
+        return kernels.cable_state_step, self._cable_state_model
 
     def cable_jacobian(self, q: np.ndarray) -> np.ndarray:
         """∂L/∂q (n_cables × n_dof, m/rad), analytic (Eq. 8); block lower-triangular."""
@@ -204,6 +210,13 @@ class CdrmRobot(CableRobot):
             return into(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension)[1]
 
         return step
+
+    def allocation_kernel(self, method: str, friction: bool = True):
+        """``"recursive"``: ``kernels.allocation_step`` (the friction-aware map when ``friction``
+        and Algorithm 1 in one call; ``status[0]`` the first failed joint or 0); others: None."""
+        if method != "recursive":
+            return None
+        return kernels.allocation_step, (self._scalars, self._hole_y, self._hole_z, bool(friction))
 
     def required_tensions(
         self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0, method: str | None = None

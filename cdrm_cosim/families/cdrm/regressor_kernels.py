@@ -201,3 +201,16 @@ def adaptive_step(
             value = upper[k]
         theta_hat[k] = value
     return math.sqrt(s_sq)
+
+
+@njit(**_JIT)
+def adaptive_block_step(
+    theta_used, s_norm, tau, theta_hat, err, q, qd, q_d, qd_d, qdd_d, lam, kd, gamma, lower, upper, dt,
+    y, work, qd_r, qdd_r, s, gravity, link_pitch,
+):
+    """The ``cdrm_adaptive`` block's step: the estimate this step's τ uses into ``theta_used``,
+    :func:`adaptive_step` and ‖s‖ (rad/s) into ``s_norm[0]``."""
+    for k in range(theta_hat.shape[0]):
+        theta_used[k] = theta_hat[k]
+    s_norm[0] = adaptive_step(tau, theta_hat, err, q, qd, q_d, qd_d, qdd_d, lam, kd, gamma, lower, upper, dt,
+                              y, work, qd_r, qdd_r, s, gravity, link_pitch)
