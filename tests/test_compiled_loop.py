@@ -51,11 +51,11 @@ def test_results_are_byte_identical_with_and_without_the_compiled_loop(tmp_path,
 
 
 def test_the_compiled_loop_takes_the_ticks_it_can():
-    """pid_mass_spring (quintic, pid, an FMU) in one call: the first tick (the PID's first step
-    sets its previous measurement) and the ticks until the next 64th in Python, then every tick
-    but the final one in the compiled loop; without the switch none."""
+    """pid_mass_spring (quintic, pid, an FMU) in one call: every tick but the final one in the
+    compiled loop, the first 64 with the PID's Python step called back (its first step sets its
+    previous measurement; its kernel is offered from the second on); without the switch none."""
     path = next(p for p in EXPERIMENTS if p.stem == "pid_mass_spring")
-    for switch, expected in (("true", 500 - 64), ("false", 0)):
+    for switch, expected in (("true", 500), ("false", 0)):
         simulation = load_experiment(path, ["experiment.duration=0.5", f"experiment.compiled_loop={switch}"]).parts[0].simulation
         simulation.setup()
         try:
@@ -122,3 +122,54 @@ def test_a_stop_inside_a_compiled_stretch_ends_as_in_python(tmp_path):
         ends.append((stop.value.time_s, stop.value.reason, simulation.t_ns, seen, simulation.compiled_ticks > 0))
     assert ends[0][:4] == ends[1][:4] and ends[0][0] == pytest.approx(0.1)
     assert ends[0][4] and not ends[1][4]
+
+
+class _Failure(Exception):
+    pass
+
+
+def test_a_python_step_is_called_back_and_its_exception_ends_the_stretch_as_in_python():
+    """pid_mass_spring with its controller's step wrapped in Python (no kernel: the compiled
+    loop calls it back through a ctypes pointer) and raising at 0.3 s: both loops raise the same
+    exception at the same tick, after the same recorded rows and the same controller calls; the
+    compiled one ran the ticks before it compiled."""
+    path = next(p for p in EXPERIMENTS if p.stem == "pid_mass_spring")
+    ends = []
+    for compiled in (True, False):
+        simulation = load_experiment(path, ["experiment.duration=0.5",
+                                            f"experiment.compiled_loop={'true' if compiled else 'false'}"]).parts[0].simulation
+        controller, plant = simulation.blocks["controller"], simulation.blocks["plant"]
+        calls = []
+        python_step = controller.step
+
+        def wrapped(t, dt, python_step=python_step, calls=calls, controller=controller):
+            if t >= 0.3:
+                raise _Failure(f"stopped at {t!r}")
+            python_step(t, dt)
+            calls.append((t, controller.output_buffer.tobytes()))
+
+        controller.step = wrapped
+        rows = []
+
+        class Rows:
+            def observe(self, t_ns):
+                rows.append((t_ns, plant.output_buffer.tobytes()))
+
+            def recorded_arrays(self):
+                return [plant.output_buffer]
+
+            def records_at(self, t_ns):
+                return t_ns == t_ns
+
+            def record_rows(self, t_ns, values):
+                rows.extend((t, row.tobytes()) for t, row in zip(t_ns.tolist(), values))
+
+        simulation.setup()
+        try:
+            with pytest.raises(_Failure, match="stopped at 0.3") as failure:
+                simulation.run(500 * simulation.tick_ns, [Rows()])
+        finally:
+            simulation.terminate()
+        ends.append((str(failure.value), simulation.t_ns, rows, calls, simulation.compiled_ticks))
+    assert ends[0][:4] == ends[1][:4] and len(ends[0][3]) == 300
+    assert ends[0][4] > 200 and ends[1][4] == 0

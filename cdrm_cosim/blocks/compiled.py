@@ -15,7 +15,9 @@ through arrays the block keeps, e.g. a status array one writes and the next read
 
 The FMI calls: :func:`fmi_values_call` (fmi2SetReal / fmi2GetReal and every call of that
 shape) and :func:`fmi_do_step_call` call a C function pointer given as an address, from
-numba code, with the argument types of the FMI 2.0 prototypes.
+numba code, with the argument types of the FMI 2.0 prototypes; :func:`python_step` calls a
+ctypes callback ``int(double t, double dt)``, the way the compiled loop runs a step that has no
+kernel.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from llvmlite import ir
-from numba import types
+from numba import njit, types
 from numba.extending import intrinsic
 
 #: stand for the step's time t and step dt among a kernel's arguments
@@ -72,6 +74,25 @@ def fmi_do_step_call(typingctx, function, component, t, dt, no_prior_state):
         return builder.call(builder.inttoptr(args[0], prototype.as_pointer()), args[1:])
 
     return signature, codegen
+
+
+@intrinsic
+def python_step_call(typingctx, function, t, dt):
+    """``function(t, dt)`` -> int32 through its address: a ctypes callback running a Python step."""
+    signature = types.int32(types.intp, types.float64, types.float64)
+
+    def codegen(context, builder, sig, args):
+        prototype = ir.FunctionType(ir.IntType(32), [ir.DoubleType(), ir.DoubleType()])
+        return builder.call(builder.inttoptr(args[0], prototype.as_pointer()), args[1:])
+
+    return signature, codegen
+
+
+@njit(cache=True)
+def python_step(function, t, dt):
+    """The compiled loop's call of a step that has no kernel: its ctypes callback at the address
+    ``function`` (0, or 1 after the step raised)."""
+    return python_step_call(function, t, dt)
 
 
 @intrinsic

@@ -12,12 +12,16 @@ results are the Python loop's to the bit.
 
 A stretch ends before a scenario event, before the final tick, at the end of the turn the
 caller asked for, and at a failed step (the FMU's status, raised as its Python step raises
-it); a block without a compiled step (a Python block, an FMU with non-Real ports, a block
-whose step is wrapped, e.g. for profiling) keeps the whole simulation in the Python loop.
+it). A step without a kernel (a Python block, an FMU with non-Real ports, a block whose step is
+wrapped, e.g. for profiling) is called back from the loop: a ctypes function pointer to the
+step the Python loop calls, at the same place in the tick; an exception it raises ends the
+stretch there and is raised again after it, with the rows recorded before it. A simulation
+none of whose blocks has a kernel stays in the Python loop.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import importlib.util
 import os
@@ -37,6 +41,7 @@ from cdrm_cosim.blocks.compiled import (
     T,
     float64_pointer,
     int64_pointer,
+    python_step,
 )
 
 #: the largest hyperperiod (in base ticks) translated into one loop
@@ -175,15 +180,46 @@ def _element_copy(indent: str, target: str, source: str, size: int) -> list[str]
     return [f"{indent}for e in range({size}):", f"{indent}    {target} = {source}"]
 
 
-def _compiled_step(step: Callable) -> CompiledStep | tuple[CompiledStep, ...]:
-    """The compiled step (or steps) behind a plan's ``block.step`` (a block's own, unwrapped step)."""
+class _PythonStep:
+    """A plan's step that has no kernel, for the compiled loop: a ctypes callback ``int(double
+    t, double dt)`` running it, 0 or 1 after it raised; ``failed`` raises that exception again
+    (the loop stops at it, as the Python loop stops at the raise)."""
+
+    def __init__(self, step: Callable[[float, float], None]):
+        self._step = step
+        self._error: BaseException | None = None
+        self._callback = _CALLBACK(self._call)  # kept alive with this object
+        self.compiled = CompiledStep(python_step, (Address(ctypes.cast(self._callback, ctypes.c_void_p).value), T, DT),
+                                     status=True, failed=self._failed)
+
+    def _call(self, t: float, dt: float) -> int:
+        try:
+            self._step(t, dt)
+        except BaseException as error:  # noqa: BLE001 (raised again by _failed, after the stretch)
+            self._error = error
+            return 1
+        return 0
+
+    def _failed(self, status: int, t: float, dt: float) -> None:
+        error, self._error = self._error, None
+        raise error
+
+
+#: the C prototype of a called-back step
+_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)
+
+
+def _compiled_step(step: Callable, python_steps: dict) -> CompiledStep | tuple[CompiledStep, ...]:
+    """The compiled step (or steps) behind a plan's ``block.step`` (a block's own, unwrapped
+    step with a kernel), else the call back of ``step`` (one per step in ``python_steps``)."""
     block = getattr(step, "__self__", None)
-    if not isinstance(block, Block) or "step" in vars(block):
-        raise _NotCompilable
-    compiled = block.compiled_step()
-    if compiled is None:
-        raise _NotCompilable
-    return compiled
+    if isinstance(block, Block) and "step" not in vars(block):
+        compiled = block.compiled_step()
+        if compiled is not None:
+            return compiled
+    if step not in python_steps:
+        python_steps[step] = _PythonStep(step)
+    return python_steps[step].compiled
 
 
 class _Loop:
@@ -266,7 +302,7 @@ class CompiledTicks:
 
     def _loop(self) -> _Loop | None:
         steps = [block.compiled_step() for block in self._blocks]
-        if any(step is None for step in steps):
+        if all(step is None for step in steps):
             return None
         key = tuple(steps)  # by identity; the keys keep them alive (no id reused by another step)
         if key not in self._loops:
@@ -286,6 +322,7 @@ class CompiledTicks:
             width = sum(array.size for array in observer.recorded_arrays())
             columns.append((offset, offset + width))
             offset += width
+        python_steps: dict = {}
         for phase in range(self._phases):
             publish, feedthrough, stepping = self._plans(first + phase * self._tick)
             indent = "        " if self._phases == 1 else "            "
@@ -296,7 +333,7 @@ class CompiledTicks:
             for copies, step, dt in feedthrough:
                 for target, source in copies:
                     writer.copy(indent, target, source)
-                writer.step(indent, _compiled_step(step), dt)
+                writer.step(indent, _compiled_step(step, python_steps), dt)
             writer.lines.append(f"{indent}if j < m and recorded[j] == k:")
             offset = 0
             for array in arrays:
@@ -309,7 +346,7 @@ class CompiledTicks:
             for copies, step, dt in stepping:
                 for target, source in copies:
                     writer.copy(indent, target, source)
-                writer.step(indent, _compiled_step(step), dt)
+                writer.step(indent, _compiled_step(step, python_steps), dt)
             if not publish and not feedthrough and not stepping and self._phases > 1:
                 writer.lines.append(f"{indent}pass")
         source = "\n".join([

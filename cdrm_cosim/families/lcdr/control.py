@@ -34,6 +34,7 @@ import numpy as np
 from numba import njit
 
 from cdrm_cosim.blocks.base import Port
+from cdrm_cosim.blocks.compiled import DT, CompiledStep
 from cdrm_cosim.blocks.generic._common import broadcast
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from cdrm_cosim.families.lcdr.model import LcdrRobot
@@ -98,9 +99,17 @@ class _ForceLaw(PythonBlock):
         for array in self.outputs.values():
             array[:] = 0.0
 
+        self._compiled = CompiledStep(_law_step, self._arguments(DT))
+
+    def _arguments(self, dt) -> tuple:
+        return (*self._inputs, self._gains, self._reaching, self._integrals, self._hold, self.robot.mass, dt,
+                self.output_buffer)
+
     def step(self, t: float, dt: float) -> None:
-        _law_step(*self._inputs, self._gains, self._reaching, self._integrals, self._hold, self.robot.mass, dt,
-                  self.output_buffer)
+        _law_step(*self._arguments(dt))
+
+    def compiled_step(self) -> CompiledStep:
+        return self._compiled
 
 
 def _three(key: str, values: tuple[float, ...]) -> np.ndarray:

@@ -84,6 +84,10 @@ class LcdrRobot(CableRobot):
     def cable_state_into(self, x: np.ndarray, xd: np.ndarray, out: np.ndarray) -> None:
         kernels.cable_state_into(x, xd, self.anchors, self.attachments, self._state_units, out)
 
+    def cable_state_kernel(self):
+        """``kernels.cable_state_into`` with the anchors, attachments and its work array."""
+        return kernels.cable_state_into, (self.anchors, self.attachments, self._state_units)
+
     # --- statics and dynamics ---------------------------------------------------------------
     def structure_matrix(self, x: np.ndarray, xd: np.ndarray | None = None) -> np.ndarray:
         """J (6 × 9, Eq. 3): the wrench (N, N·m about P_m) per newton of each cable; no friction."""
