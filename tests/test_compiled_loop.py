@@ -173,3 +173,20 @@ def test_a_python_step_is_called_back_and_its_exception_ends_the_stretch_as_in_p
         ends.append((str(failure.value), simulation.t_ns, rows, calls, simulation.compiled_ticks))
     assert ends[0][:4] == ends[1][:4] and len(ends[0][3]) == 300
     assert ends[0][4] > 200 and ends[1][4] == 0
+
+
+def test_the_phases_operations_merge_into_one_order_that_keeps_each_phase_s():
+    """A multi-rate loop writes each operation once, guarded by the phases it is due in: the
+    merged order keeps every phase's order (so each phase runs what the Python loop runs, in
+    its order), and phases that disagree, or repeat an operation, get one branch each."""
+    from cdrm_cosim.orchestrator.compiled import _common_order
+
+    phases = [["publish", "fast", "record", "plant"], ["publish", "fast", "slow", "record", "plant"],
+              ["fast", "record", "slow_state", "plant"]]
+    order = _common_order(phases)
+    assert sorted(order) == sorted({key for phase in phases for key in phase})
+    for phase in phases:
+        assert [key for key in order if key in phase] == phase
+    assert order == ["publish", "fast", "slow", "record", "slow_state", "plant"]  # earliest first where free
+    assert _common_order([["a", "b"], ["b", "a"]]) is None
+    assert _common_order([["a", "b", "a"]]) is None

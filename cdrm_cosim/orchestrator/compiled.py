@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import heapq
 import importlib.util
 import os
 import sys
@@ -136,6 +137,11 @@ class _Writer:
             return f"S[{len(self.scalars) - 1}]"
         raise _NotCompilable
 
+    def flags(self, values: list[int]) -> int:
+        """The index in ``I`` of a run of integers (per phase: whether an operation is due)."""
+        self.integers += values
+        return len(self.integers) - len(values)
+
     def argument(self, value, dt: float) -> str:
         if value is T:
             return "t"
@@ -170,6 +176,41 @@ class _Writer:
         self.failures.append((step, dt))
         self.lines += [f"{indent}status = {call}", f"{indent}if status != 0:",
                        f"{indent}    return k, {len(self.failures) - 1}, status, j"]
+
+
+def _array_key(array: np.ndarray) -> tuple:
+    """What identifies an array's memory as the loop views it."""
+    return array.ctypes.data, array.shape, array.strides, array.dtype.str
+
+
+def _common_order(sequences: list[list[tuple]]) -> list[tuple] | None:
+    """One order of every key that keeps each sequence's order (the phases' operations merged,
+    earliest first where free), or None when none does or a sequence repeats a key."""
+    rank: dict[tuple, int] = {}
+    after: dict[tuple, set] = {}
+    before = {}
+    for sequence in sequences:
+        if len(set(sequence)) != len(sequence):
+            return None
+        for key in sequence:
+            if key not in rank:
+                rank[key], after[key], before[key] = len(rank), set(), 0
+        for a, b in zip(sequence, sequence[1:]):
+            if b not in after[a]:
+                after[a].add(b)
+                before[b] += 1
+    keys = list(rank)
+    ready = [rank[key] for key in keys if before[key] == 0]
+    heapq.heapify(ready)
+    order = []
+    while ready:
+        key = keys[heapq.heappop(ready)]
+        order.append(key)
+        for later in after[key]:
+            before[later] -= 1
+            if before[later] == 0:
+                heapq.heappush(ready, rank[later])
+    return order if len(order) == len(keys) else None
 
 
 def _element_copy(indent: str, target: str, source: str, size: int) -> list[str]:
@@ -323,17 +364,35 @@ class CompiledTicks:
             columns.append((offset, offset + width))
             offset += width
         python_steps: dict = {}
-        for phase in range(self._phases):
-            publish, feedthrough, stepping = self._plans(first + phase * self._tick)
-            indent = "        " if self._phases == 1 else "            "
-            if self._phases > 1:
-                writer.lines.append(f"        {'if' if phase == 0 else 'elif'} p == {phase}:")
+
+        def operations(t_ns: int) -> list[tuple[tuple, Callable[[str], None]]]:
+            """The plan at ``t_ns`` as (key, write(indent)) in execution order; equal keys in
+            two phases are the same operation."""
+            publish, feedthrough, stepping = self._plans(t_ns)
+            found = []
+
+            def copy(target, source):
+                found.append((("copy", _array_key(target), _array_key(source)),
+                              lambda indent: writer.copy(indent, target, source)))
+
+            def step(function, dt):
+                found.append((("step", function, dt),
+                              lambda indent: writer.step(indent, _compiled_step(function, python_steps), dt)))
+
             for published, output_buffer in publish:
-                writer.copy(indent, published, output_buffer)
-            for copies, step, dt in feedthrough:
+                copy(published, output_buffer)
+            for copies, function, dt in feedthrough:
                 for target, source in copies:
-                    writer.copy(indent, target, source)
-                writer.step(indent, _compiled_step(step, python_steps), dt)
+                    copy(target, source)
+                step(function, dt)
+            found.append((("record",), record))
+            for copies, function, dt in stepping:
+                for target, source in copies:
+                    copy(target, source)
+                step(function, dt)
+            return found
+
+        def record(indent: str) -> None:
             writer.lines.append(f"{indent}if j < m and recorded[j] == k:")
             offset = 0
             for array in arrays:
@@ -343,12 +402,24 @@ class CompiledTicks:
                                               array.size)
                 offset += array.size
             writer.lines.append(f"{indent}    j += 1")
-            for copies, step, dt in stepping:
-                for target, source in copies:
-                    writer.copy(indent, target, source)
-                writer.step(indent, _compiled_step(step, python_steps), dt)
-            if not publish and not feedthrough and not stepping and self._phases > 1:
-                writer.lines.append(f"{indent}pass")
+
+        plans = [operations(first + phase * self._tick) for phase in range(self._phases)]
+        order = _common_order([[key for key, _write in plan] for plan in plans])
+        if order is not None:  # every operation written once, guarded by the phases it is due in
+            writes = {key: write for plan in plans for key, write in plan}
+            due = [{key for key, _write in plan} for plan in plans]
+            for key in order:
+                phases = [int(key in keys) for keys in due]
+                if all(phases):
+                    writes[key]("        ")
+                else:
+                    writer.lines.append(f"        if I[{writer.flags(phases)} + p] != 0:")
+                    writes[key]("            ")
+        else:  # the phases order their operations differently: one branch per phase
+            for phase, plan in enumerate(plans):
+                writer.lines.append(f"        {'if' if phase == 0 else 'elif'} p == {phase}:")
+                for _key, write in plan:
+                    write("            ")
         source = "\n".join([
             f"def loop(A, S, I, ticks, phase, t0_ns, recorded, buffer{''.join(f', O{i}' for i in range(len(writer.objects)))}):",
             *writer.view_lines,
