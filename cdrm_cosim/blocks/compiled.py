@@ -6,7 +6,8 @@ A block whose step is one numba kernel returns a :class:`CompiledStep` from
 the step's t and dt. Arrays (C-contiguous float64 or int64) are passed as views of the same
 memory (the block keeps them for the run), Python numbers as constants of the compiled loop,
 :class:`Address` values as machine addresses (e.g. an FMU's C entry points) and a numpy
-random ``Generator`` as itself (numba draws from its bit generator as numpy does, bit for bit). The block's own ``step`` calls the same
+random ``Generator`` as a generator built in the loop from its bit generator's addresses
+(:func:`generator_at`: numba draws from that bit generator as numpy does, bit for bit). The block's own ``step`` calls the same
 kernel with the same arguments, so both loops compute the same numbers. A kernel with
 ``status`` returns 0, or a nonzero status after which the loop stops and hands it to
 ``failed(status, t, dt)``, which raises what the block's ``step`` would have raised. A block
@@ -22,11 +23,13 @@ kernel.
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 from typing import Callable
 
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 #: stand for the step's time t and step dt among a kernel's arguments
@@ -93,6 +96,38 @@ def python_step(function, t, dt):
     """The compiled loop's call of a step that has no kernel: its ctypes callback at the address
     ``function`` (0, or 1 after the step raised)."""
     return python_step_call(function, t, dt)
+
+
+@intrinsic
+def generator_at(typingctx, state_address, state, next_uint64, next_uint32, next_double, bit_generator):
+    """A numpy ``Generator`` value from the addresses of its bit generator's ctypes interface
+    (:func:`generator_addresses`), built as numba's unboxing builds it, without a Python object
+    (its owner keeps the generator alive): the compiled loop draws from the block's own
+    generator, bit for bit, without the ~25 µs of unboxing one at every call."""
+    generator = types.NumPyRandomGeneratorType("NumPyRandomGeneratorType")
+    bit_type = types.NumPyRandomBitGeneratorType("bit_generator")
+
+    def codegen(context, builder, sig, args):
+        bits = cgutils.create_struct_proxy(bit_type)(context, builder)
+        bits.parent = cgutils.get_null_value(bits.parent.type)
+        (bits.state_address, bits.state, bits.fnptr_next_uint64, bits.fnptr_next_uint32, bits.fnptr_next_double,
+         bits.bit_generator) = args
+        value = cgutils.create_struct_proxy(generator)(context, builder)
+        value.bit_generator = bits._getvalue()
+        value.meminfo = cgutils.get_null_value(value.meminfo.type)
+        value.parent = cgutils.get_null_value(value.parent.type)
+        return value._getvalue()
+
+    return generator(types.intp, types.intp, types.intp, types.intp, types.intp, types.intp), codegen
+
+
+def generator_addresses(generator) -> tuple[int, ...]:
+    """The addresses :func:`generator_at` takes, from ``generator.bit_generator.ctypes`` (as
+    numba reads them when it unboxes a Generator)."""
+    interface = generator.bit_generator.ctypes
+    pointer = lambda function: ctypes.cast(function, ctypes.c_void_p).value  # noqa: E731
+    return (int(interface.state_address), int(interface.state.value), pointer(interface.next_uint64),
+            pointer(interface.next_uint32), pointer(interface.next_double), int(interface.bit_generator.value))
 
 
 @intrinsic
