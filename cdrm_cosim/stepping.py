@@ -46,6 +46,7 @@ class ResultRows:
         self.record_ns = record_ns
         self._end_ns = end_ns
         self._pending: dict[int, np.ndarray] = {}
+        self._blank = np.full(width, np.nan)  #: a new row's values before its time (copied: 4× np.full's speed)
         self._next = 0  #: index of the next row to write
         self.rows = 0
         self.last_time_ns: int | None = None
@@ -53,7 +54,7 @@ class ResultRows:
     def row(self, index: int) -> np.ndarray:
         row = self._pending.get(index)
         if row is None:
-            row = self._pending[index] = np.full(self.width, np.nan)
+            row = self._pending[index] = self._blank.copy()
             row[0] = index * self.record_ns * 1e-9
         return row
 
