@@ -200,14 +200,16 @@ class CdrmRobot(CableRobot):
                                                                   self.t_min, self.t_max))
 
     def allocation_step(self, method: str):
-        """``"recursive"``: one compiled call writing the tensions (≈ 2.5 µs for cdrm8); it
-        returns the first failed universal joint (1-based) or 0."""
+        """``"recursive"``: the allocator's kernel (:meth:`allocation_kernel`) in one compiled
+        call writing the tensions (≈ 2.5 µs for cdrm8); it returns the first failed universal
+        joint (1-based) or 0."""
         if method != "recursive":
             return super().allocation_step(method)
-        scalars, hole_y, hole_z, into = self._scalars, self._hole_y, self._hole_z, kernels.allocate_tensions_into
+        scalars, hole_y, hole_z, status = self._scalars, self._hole_y, self._hole_z, np.zeros(1, dtype=np.int64)
 
         def step(q, qd, tau, with_friction, tension) -> int:
-            return into(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension)[1]
+            kernels.allocation_step(q, qd, tau, scalars, hole_y, hole_z, with_friction, tension, status)
+            return int(status[0])
 
         return step
 
