@@ -4,7 +4,7 @@ signal, unless ``[experiment] allow_non_finite = true``, and values outside the 
 
 :func:`resolve_limits` checks the ``[limits]`` table against the recorded signals (a one-line
 :class:`~plant_models.datafiles.ConfigError` before anything runs); :class:`SignalCheck` tests
-a block of recorded rows at once (vectorised, a few µs per 50-ms chunk of a run, never per
+a block of recorded rows at once (vectorised, a few µs per 200-ms chunk of a run, never per
 tick) and names the first bad value: block, port, element, time.
 """
 

@@ -23,8 +23,9 @@ from cdrm_cosim.experiment import ExperimentPart
 from cdrm_cosim.limits import SignalCheck, Violation
 from cdrm_cosim.results import CsvStream
 
-#: simulated time each part advances before the next one takes its turn (ns)
-CHUNK_NS = 50_000_000
+#: simulated time each part advances before the next one takes its turn (ns): long enough that
+#: a turn's fixed cost (a few numpy calls, the rows' checks) is small against its ticks
+CHUNK_NS = 200_000_000
 
 
 def chunk_ends(end_ns: int, chunk_ns: int = CHUNK_NS) -> range:
@@ -57,6 +58,25 @@ class ResultRows:
             row = self._pending[index] = self._blank.copy()
             row[0] = index * self.record_ns * 1e-9
         return row
+
+    def fill(self, indices: np.ndarray, columns: np.ndarray | slice, values: np.ndarray) -> None:
+        """Set the ``columns`` of rows ``indices[k]`` to ``values[k]``: the rows not made yet are
+        made together, as views of one new block (one assignment for all of them)."""
+        pending = self._pending
+        listed = indices.tolist()
+        made = [k for k, index in enumerate(listed) if index in pending] if pending else []
+        for k in made:
+            pending[listed[k]][columns] = values[k]
+        if made:
+            new = np.delete(np.arange(len(listed)), made)
+            indices, values, listed = indices[new], values[new], indices[new].tolist()
+        if not listed:
+            return
+        block = np.empty((len(listed), self.width))
+        block[:] = self._blank
+        block[:, 0] = indices * self.record_ns * 1e-9
+        block[:, columns] = values
+        pending.update(zip(listed, block))
 
     def block(self, start: int, stop: int) -> np.ndarray:
         """Rows ``start`` ≤ index < ``stop`` (not yet written) as one array (a copy)."""
@@ -106,6 +126,9 @@ class PartRecorder:
         self._offsets = [offset for _array, offset in recorded]
         #: the results.csv columns of :meth:`recorded_arrays`' values side by side
         self._columns = np.array([offset + k for array, offset in recorded for k in range(array.size)], dtype=np.intp)
+        #: the same as a slice when they are consecutive (a faster assignment)
+        contiguous = self._columns.size and (np.diff(self._columns) == 1).all()
+        self._column_slice = slice(int(self._columns[0]), int(self._columns[-1]) + 1) if contiguous else self._columns
         self._tick_ns = part.simulation.tick_ns
         #: the next grid time to record (ns); set from its reports when the part steps in another process
         self.next_ns = 0
@@ -130,16 +153,24 @@ class PartRecorder:
     def record_rows(self, t_ns: np.ndarray, values: np.ndarray) -> None:
         """Record the values the compiled loop read for it: a row of :meth:`recorded_arrays`'
         values side by side per tick at ``t_ns`` (each into the grid rows :meth:`record` would
-        fill, in one assignment to its columns)."""
-        record_ns, tick_ns, columns = self._rows.record_ns, self._tick_ns, self._columns
-        for t, line in zip(t_ns.tolist(), values):
-            if t + tick_ns <= self.next_ns:
-                continue
-            index = -(-t // record_ns)
-            while index * record_ns < t + tick_ns:
-                self._rows.row(index)[columns] = line
-                index += 1
-            self.next_ns = index * record_ns
+        fill, made in one block: :meth:`ResultRows.fill`)."""
+        record_ns, tick_ns = self._rows.record_ns, self._tick_ns
+        if t_ns.size and int(t_ns[0]) + tick_ns <= self.next_ns:  # ticks recorded before (a prefix)
+            live = t_ns + tick_ns > self.next_ns
+            t_ns, values = t_ns[live], values[live]
+        if t_ns.size == 0:
+            return
+        first = -(-t_ns // record_ns)  # each tick's grid rows: first ≤ index < stop
+        stop = -(-(t_ns + tick_ns) // record_ns)
+        counts = stop - first
+        if (counts == 1).all():  # (a record interval ≥ the tick: one row each)
+            indices = first
+        else:
+            ticks = np.repeat(np.arange(t_ns.size), counts)
+            indices = first[ticks] + np.arange(ticks.size) - np.repeat(np.cumsum(counts) - counts, counts)
+            values = values[ticks]
+        self._rows.fill(indices, self._column_slice, values)
+        self.next_ns = int(stop[-1]) * record_ns
 
     def record(self, t_ns: int, values: list[np.ndarray]) -> None:
         """Record ``values`` (of :meth:`recorded_arrays`, at ``t_ns``) into its rows."""
