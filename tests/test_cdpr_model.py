@@ -127,6 +127,27 @@ def test_jacobian_is_the_derivative_of_the_lengths(name):
         assert np.allclose(robot.structure_matrix(q)[:robot.n_dof], -jacobian.T, rtol=0, atol=1e-15)
 
 
+@pytest.mark.parametrize("name", GENERIC)
+def test_geometry_held_for_one_pose_is_recomputed_for_any_other(name):
+    """The model keeps the geometry of the last pose (the allocator and the motor loop ask for
+    the same pose in one tick): after pose q, a pose that differs in any one coordinate, or only
+    in a zero's sign, gives exactly what a fresh model computes there."""
+    robot = load_model(name)
+    robot_file = load_robot_file(name)
+    rng = np.random.default_rng(RNG_SEED)
+    for q in [robot.home_pose.astype(float), *random_poses(robot, 3, rng)]:
+        for k in range(robot.n_dof):
+            for other in (q + 1e-3 * np.eye(robot.n_dof)[k], np.where(np.arange(robot.n_dof) == k, 0.0, q)):
+                signed = other.copy()
+                signed[k] = -signed[k] if other[k] == 0.0 else signed[k]
+                for second in (other, signed):
+                    robot.cable_jacobian(q)
+                    fresh = type(robot)(robot_file.params, robot_file.path)
+                    assert robot.cable_jacobian(second).tobytes() == fresh.cable_jacobian(second).tobytes()
+                    robot.structure_matrix(q)
+                    assert robot.cable_lengths(second).tobytes() == fresh.cable_lengths(second).tobytes()
+
+
 def test_pulley_lengths_include_the_wrap_and_differ_from_an_eyelet():
     """Independently: the straight segment from the tangent point is tangent to the pulley
     circle, and the length is r β plus that segment."""

@@ -104,9 +104,25 @@ def cable_geometry_into(position, rotation, exits, attachments, axes, radii, len
 
 
 @njit(**_JIT)
-def jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac):
+def same_pose(q, pose_of):
+    """Whether q equals ``pose_of`` in every coordinate (NaN is never the same; ±0 give the
+    same geometry, as the model's test checks)."""
+    for k in range(q.shape[0]):
+        if q[k] != pose_of[k]:
+            return False
+    return True
+
+
+@njit(**_JIT)
+def jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
+                  pose_of):
     """Frame and geometry of pose q, and J = ∂L/∂q into ``jac`` (n_cables × n_dof): row i
-    planar (u_x, u_y, (ρ × u)_z), spatial (u, (ρ × u)ᵀ T(θ)), translational u."""
+    planar (u_x, u_y, (ρ × u)_z), spatial (u, (ρ × u)ᵀ T(θ)), translational u. ``pose_of``
+    (n_dof) is the pose the work arrays hold: the same pose again (the allocator and the motor
+    loop at the measured pose, in one tick) reuses them."""
+    if same_pose(q, pose_of):
+        return
+    pose_of[0] = math.nan  # (while they change)
     frame_into(q, motion, position, rotation, tmat)
     cable_geometry_into(position, rotation, exits, attachments, axes, radii, lengths, units, arms)
     for i in range(exits.shape[0]):
@@ -117,13 +133,16 @@ def jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation
             if motion == SPATIAL:
                 for k in range(3):
                     jac[i, 3 + k] = arms[i, 0] * tmat[0, k] + arms[i, 1] * tmat[1, k] + arms[i, 2] * tmat[2, k]
+    for k in range(q.shape[0]):
+        pose_of[k] = q[k]
 
 
 @njit(**_JIT)
 def structure_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
-                   out):
+                   pose_of, out):
     """A into ``out`` (n_wrench × n_cables): −Jᵀ; translational column i −(u_i, ρ_i × u_i)."""
-    jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac)
+    jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
+                  pose_of)
     for i in range(exits.shape[0]):
         if motion == TRANSLATIONAL:
             for k in range(3):
@@ -136,9 +155,10 @@ def structure_into(q, motion, exits, attachments, axes, radii, position, rotatio
 
 @njit(**_JIT)
 def state_into(q, qd, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
-               out):
+               pose_of, out):
     """L(q) into ``out[0]`` and J q̇ into ``out[1]`` (m, m/s)."""
-    jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac)
+    jacobian_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
+                  pose_of)
     for i in range(exits.shape[0]):
         out[0, i] = lengths[i]
         rate = 0.0
@@ -289,7 +309,7 @@ def computed_torque_step(q, qd, q_desired, qd_desired, qdd_desired, kp, kd, moti
 
 @njit(**_JIT)
 def closed_form_allocation(q, qd, force, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths,
-                           units, arms, jac, structure, rows, t_min, t_max, internal, tension, status):
+                           units, arms, jac, pose_of, structure, rows, t_min, t_max, internal, tension, status):
     """The allocator's closed-form step: A(q) into ``structure``, then on its first ``rows``
     rows (the loaded ones) by the redundancy r = n_cables − rows: r = 0 the only tensions
     (:func:`~cdrm_cosim.cable.elimination.allocate_determined_into`), r = 1 the min Σt² on the
@@ -299,7 +319,7 @@ def closed_form_allocation(q, qd, force, motion, exits, attachments, axes, radii
     and ``status[0]`` (0 feasible; also 1 when ``force`` asks for a load on the other rows;
     ``qd`` unused: no friction)."""
     structure_into(q, motion, exits, attachments, axes, radii, position, rotation, tmat, lengths, units, arms, jac,
-                   structure)
+                   pose_of, structure)
     loaded, demand = structure[:rows], force[:rows]
     redundancy = structure.shape[1] - rows
     if redundancy == 0:

@@ -73,9 +73,12 @@ class CdprRobot(CableRobot):
         self.inertia = params.inertia_tensor()
         self.gravity = params.platform.gravity_vector_3d()
         self._code = {"planar": kernels.PLANAR, "spatial": kernels.SPATIAL, "translational": kernels.TRANSLATIONAL}[self.motion]
-        #: the kernels' work arrays: P, R, T(θ), L, u_i, ρ_i × u_i, J
+        #: the geometry kernels' work arrays: P, R, T(θ), L, u_i, ρ_i × u_i, J, and the pose they
+        #: hold (none yet: NaN); shared by the blocks of this robot (one model per robot file)
         self._work = (np.empty(3), np.empty((3, 3)), np.eye(3), np.empty(self.n_cables), np.empty((self.n_cables, 3)),
-                      np.empty((self.n_cables, 3)), np.empty((self.n_cables, self.n_dof)))
+                      np.empty((self.n_cables, 3)), np.empty((self.n_cables, self.n_dof)), np.full(self.n_dof, np.nan))
+        #: P, R, T(θ) of the dynamics kernels (the pose of the controller's call, not of the geometry)
+        self._frame = (np.empty(3), np.empty((3, 3)), np.eye(3))
         self._geometry = (self._code, self.exits, self.attachments, self.axes, self.radii)
         #: the rows of A the cables can load: a translational platform that is one point (every
         #: attachment and the centre of mass at P) has zero moment rows whatever the pose, so
@@ -103,7 +106,7 @@ class CdprRobot(CableRobot):
         return position, rotation
 
     def _jacobian(self, q: np.ndarray) -> tuple[np.ndarray, ...]:
-        """The work arrays (P, R, T, L, u, ρ × u, J) at pose q."""
+        """The work arrays (P, R, T, L, u, ρ × u, J, q) at pose q."""
         kernels.jacobian_into(np.ascontiguousarray(q, dtype=float), *self._geometry, *self._work)
         return self._work
 
@@ -155,7 +158,7 @@ class CdprRobot(CableRobot):
     def _dynamics_arguments(self, q, qd, qdd, payload: float) -> tuple:
         """The Newton–Euler kernels' arguments before their outputs."""
         return (*(np.ascontiguousarray(v, dtype=float) for v in (q, qd, qdd)), *self.dynamics_model(payload),
-                *self._work[:3])
+                *self._frame)
 
     def dynamics_model(self, payload: float = 0.0) -> tuple:
         """The Newton–Euler kernels' model arguments: motion code, mass + payload (kg), g
@@ -166,7 +169,7 @@ class CdprRobot(CableRobot):
         """G(q): the generalised force that holds the platform at rest at q, from F = −m g and
         M_P = c × F (the inverse dynamics at rest, in the controllers' per-step call)."""
         out = np.empty(self.n_wrench)
-        position, rotation, tmat = self._work[:3]
+        position, rotation, tmat = self._frame
         kernels.gravity_into(np.ascontiguousarray(q, dtype=float), self._code, self.mass, self.gravity,
                              self.centre_of_mass, position, rotation, tmat, out)
         return out
