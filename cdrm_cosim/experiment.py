@@ -13,8 +13,9 @@
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
     connections = ["source.port -> target.port", …]
     [[events]]     time (s), target = "block.parameter_or_input", value
-    [outputs]      signals = ["block.port", …] (default: every output), decimation (ticks) or
-                   interval (s, a multiple of the base tick)
+    [outputs]      signals = ["block.port", …] (default: every output; "block.port as label.name"
+                   records it under other column names), decimation (ticks) or interval (s, a
+                   multiple of the base tick)
 
 ``extends = "other.toml"`` at the top takes every value from that experiment (a path relative
 to this file) and overrides what this file sets. Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
@@ -31,7 +32,7 @@ import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.base import Block
@@ -48,6 +49,24 @@ from plant_models.datafiles import (ConfigError, at_most, checked, deep_merge, f
 from plant_models.fmugen import CompilerNotFoundError
 
 _SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
+_RENAMED = re.compile(r"^(?P<signal>.*?)\s+as\s+(?P<name>.*)$")
+
+
+class Recorded(NamedTuple):
+    """A recorded output: ``block.port`` of the simulation, written to results.csv as the
+    columns ``label.name[k]`` (``label`` the block's name in the file, so ``plant.q`` keeps its
+    name when the split plant's arm FMU provides it; ``name`` the port's, or the one
+    ``"block.port as label.name"`` gives: a disturbance source's ``q`` recorded as ``force``)."""
+
+    block: str
+    port: str
+    label: str
+    name: str
+
+    @property
+    def signal(self) -> str:
+        """``label.name``: how results.csv, run.json, [limits] and [report] name it."""
+        return f"{self.label}.{self.name}"
 
 
 def _one_of(*options: str):
@@ -179,7 +198,7 @@ class ExperimentPart:
     name: str
     simulation: Simulation
     #: the recorded outputs this part provides (a subset of :attr:`Experiment.signals`)
-    signals: list[tuple[str, str, str]]
+    signals: list[Recorded]
 
 
 @dataclass
@@ -191,9 +210,8 @@ class Experiment:
     table: dict
     content_hash: str
     parts: list[ExperimentPart]
-    #: recorded outputs: (block, port, column prefix); the prefix is the name the file used,
-    #: so ``plant.q`` keeps its name when the split plant's arm FMU provides it
-    signals: list[tuple[str, str, str]]
+    #: the recorded outputs, in results.csv's order
+    signals: list[Recorded]
     duration_ns: int
     #: the experiment's base tick: the GCD of every block's period and offset (ns)
     tick_ns: int
@@ -231,6 +249,19 @@ def _parse_signal(text: str, path: Path, key: str) -> tuple[str, str]:
     if not match:
         raise ConfigError(path, key, f"expected 'block.port', got {text!r}")
     return match.group(1), match.group(2)
+
+
+def _recorded(text: str, path: Path, key: str, blocks: dict[str, Block], resolve) -> Recorded:
+    """One ``[outputs] signals`` entry: ``"label.port"``, or ``"label.port as label.name"``."""
+    renamed = _RENAMED.match(text)
+    label, port = _parse_signal(renamed.group("signal") if renamed else text, path, key)
+    block, resolved = resolve(label, port, "output", key)
+    if block not in blocks or resolved not in blocks[block].outputs:
+        raise ConfigError(path, key, f"no output {renamed.group('signal') if renamed else text!r}")
+    if renamed is None:
+        return Recorded(block, resolved, label, port)
+    new_label, name = _parse_signal(renamed.group("name"), path, key)
+    return Recorded(block, resolved, new_label, name)
 
 
 def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
@@ -589,18 +620,12 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
         value = _check_event_target(blocks[block], spec.blocks.get(block), name, value, path, key, spec.experiment.seed)
         events.append(Event(_ns(event.time, path, f"{key}.time"), block, name, value))
     if spec.outputs.signals is None:
-        signals = [(name, port, name) for name, block in blocks.items() for port in block.outputs]
+        signals = [Recorded(name, port, name, port) for name, block in blocks.items() for port in block.outputs]
     else:
-        signals = []
-        for i, text in enumerate(spec.outputs.signals):
-            key = f"outputs.signals[{i}]"
-            label, port = _parse_signal(text, path, key)
-            block, port = resolve(label, port, "output", key)
-            if block not in blocks or port not in blocks[block].outputs:
-                raise ConfigError(path, key, f"no output {text!r}")
-            signals.append((block, port, label))
+        signals = [_recorded(text, path, f"outputs.signals[{i}]", blocks, resolve)
+                   for i, text in enumerate(spec.outputs.signals)]
     if spec.report is not None:
-        recorded = {f"{label}.{port}" for _block, port, label in signals}
+        recorded = {s.signal for s in signals}
         wanted = [("report.reference", spec.report.reference), ("report.torque_model", spec.report.torque_model),
                   ("report.torque_plant", spec.report.torque_plant)] + [
             (f"report.loops[{i}].{name}", getattr(loop, name))
@@ -652,7 +677,7 @@ def _level_that_runs(plant_specs: dict[str, PlantSection], fidelity: str | None,
 
 def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], groups: dict[str, PlantGroup],
                  connections: list[Connection], events: list[Event],
-                 signals: list[tuple[str, str, str]]) -> list[ExperimentPart]:
+                 signals: list[Recorded]) -> list[ExperimentPart]:
     """One simulation per independent part; a source block feeding several parts is built
     again for each further part."""
     node_of = {name: name for name in spec.blocks}

@@ -25,7 +25,7 @@ def resolve_limits(experiment) -> dict[tuple[str, str], tuple[float, float]]:
     """``{(block, port): (lower, upper)}`` of the experiment's ``[limits]``; raises a
     ConfigError naming the key when a signal is unknown or not recorded, or a bound pair is
     not ``[lower, upper]`` with lower ≤ upper (NaN is no bound)."""
-    recorded = {(label, port) for _block, port, label in experiment.signals}
+    recorded = {(s.label, s.name) for s in experiment.signals}
     limits = {}
     for key, bounds in (experiment.spec.limits or {}).items():
         where = f"limits.{key}"

@@ -34,6 +34,7 @@ from typing import Callable
 import numpy as np
 
 from cdrm_cosim.errors import UsageError
+from cdrm_cosim.experiment import Recorded
 from cdrm_cosim.stepping import (PartProgress, PartRecorder, PartRun, ResultRows, advance_part, chunk_ends,
                                  start_part)
 
@@ -163,7 +164,7 @@ class ParallelParts:
     :class:`cdrm_cosim.stepping.SerialParts`. ``between_ticks(t_ns)`` raises
     KeyboardInterrupt once the run is to stop; it is called while waiting for reports."""
 
-    def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[tuple[str, str, str], int], end_ns: int,
+    def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[Recorded, int], end_ns: int,
                  profile: bool, between_ticks: Callable[[int], None], processes: int):
         self.processes = processes
         self._runs, self._rows, self._columns = runs, rows, columns

@@ -35,7 +35,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cdrm_cosim.experiment import Experiment, ExperimentPart
+from cdrm_cosim.experiment import Experiment, ExperimentPart, Recorded
 from cdrm_cosim.limits import SignalCheck, resolve_limits
 from cdrm_cosim.parallel_parts import ParallelParts, processes_for
 from cdrm_cosim.results import CsvStream, OutputError, check_directory, inside, write_json_atomic
@@ -45,21 +45,21 @@ from cdrm_cosim.stepping import CHUNK_NS, PartRun, ResultRows, SerialParts, chec
 from plant_models.cable.closure import robot_warnings
 from plant_models.datafiles import MAX_DEPTH, ConfigError
 from plant_models.fmugen.build import compiler_identity
+from plant_models.fmugen.definition import element_names
 from plant_models.robot_files import _resolve_base as robot_extends_base  # how `extends` names a robot file
 from plant_models.robot_files import robot_path
 
 
-def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dict[tuple[str, str, str], int]]:
+def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dict[Recorded, int]]:
     """CSV header, the unit of each column (declared or inferred, :mod:`cdrm_cosim.signal_units`)
     and the first column of each recorded signal."""
     header, units, first = ["time"], {"time": "s"}, {}
     signal_units = SignalUnits(experiment)
     for recorded in experiment.signals:
-        block_name, port_name, label = recorded
-        port = experiment.block(block_name).output_port(port_name)
+        port = experiment.block(recorded.block).output_port(recorded.port)
         first[recorded] = len(header)
-        for element, unit in zip(port.element_names(), signal_units.output(block_name, port)):
-            column = f"{label}.{element}"
+        for element, unit in zip(element_names(recorded.name, port.size), signal_units.output(recorded.block, port)):
+            column = f"{recorded.label}.{element}"
             header.append(column)
             units[column] = unit
     return header, units, first
@@ -70,9 +70,9 @@ def signal_layout(experiment: Experiment) -> list[dict]:
     header, _units, first = column_names(experiment)
     layout = []
     for recorded in experiment.signals:
-        block_name, port_name, label = recorded
-        size = experiment.block(block_name).output_port(port_name).size
-        layout.append({"block": label, "port": port_name, "columns": header[first[recorded]: first[recorded] + size]})
+        size = experiment.block(recorded.block).output_port(recorded.port).size
+        layout.append({"block": recorded.label, "port": recorded.name,
+                       "columns": header[first[recorded]: first[recorded] + size]})
     return layout
 
 
@@ -92,7 +92,7 @@ def check_columns(experiment: Experiment) -> list[str]:
     return header
 
 
-def part_signals(experiment: Experiment, part: ExperimentPart) -> list[tuple[str, str, str]]:
+def part_signals(experiment: Experiment, part: ExperimentPart) -> list[Recorded]:
     """What a part records: its own signals, then those of every source copied into it
     whose columns another part owns (each copy gives the same values, so the columns go on
     while any copy runs)."""
@@ -117,7 +117,7 @@ def run_directory(out: Path | None, name: str, several: bool) -> Path:
 def figure_files(experiment: Experiment, out_dir: Path) -> list[Path]:
     """The PNG figures a run of ``experiment`` writes (one per recorded block), each checked
     to stay inside ``out_dir``."""
-    labels = list(dict.fromkeys(label for _block, _port, label in experiment.signals))
+    labels = list(dict.fromkeys(recorded.label for recorded in experiment.signals))
     return [inside(out_dir, f"{label}.png", "block name") for label in labels]
 
 
@@ -455,13 +455,14 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         signals = part_signals(experiment, part)
         layout = [(columns[s], experiment.block(s[0]).output_port(s[1]), s) for s in signals]
         run = PartRun(part, end_ns, columns=[(first, port.size, s) for first, port, s in layout])
-        run.check = SignalCheck([(first, port.size, s[2], s[1], port.element_names()) for first, port, s in layout],
+        run.check = SignalCheck([(first, port.size, s.label, s.name, element_names(s.name, port.size))
+                                 for first, port, s in layout],
                                 header, limits, experiment.spec.experiment.allow_non_finite)
         runs.append(run)
     processes = processes_for(1 if realtime else jobs, len(runs))
     pacer = Pacer(realtime, experiment.tick_ns, end_ns) if realtime else None
-    shared = {f"{label}.{port}": [r.part.name for r in runs if any(s == (b, port, label) for _f, _n, s in r.columns)]
-              for b, port, label in experiment.signals}
+    shared = {recorded.signal: [r.part.name for r in runs if any(s == recorded for _f, _n, s in r.columns)]
+              for recorded in experiment.signals}
     started_at = _now()
     base = {
         "experiment": experiment.spec.experiment.name,

@@ -19,7 +19,7 @@ import numpy as np
 
 from cdrm_cosim.blocks.fmu_block import FmuError
 from cdrm_cosim.errors import StopRequested
-from cdrm_cosim.experiment import ExperimentPart
+from cdrm_cosim.experiment import ExperimentPart, Recorded
 from cdrm_cosim.limits import SignalCheck, Violation
 from cdrm_cosim.results import CsvStream
 
@@ -117,11 +117,11 @@ class PartRecorder:
     values of a slower block are). ``signals``: the part's own recorded signals and those of
     the sources copied into it (see :func:`cdrm_cosim.runner.part_signals`)."""
 
-    def __init__(self, rows: ResultRows, part: ExperimentPart, columns: dict[tuple[str, str, str], int],
-                 signals: list[tuple[str, str, str]] | None = None):
+    def __init__(self, rows: ResultRows, part: ExperimentPart, columns: dict[Recorded, int],
+                 signals: list[Recorded] | None = None):
         self._rows = rows
-        recorded = [(part.simulation.signal(block, port), columns[(block, port, label)])
-                    for block, port, label in (part.signals if signals is None else signals)]
+        recorded = [(part.simulation.signal(s.block, s.port), columns[s])
+                    for s in (part.signals if signals is None else signals)]
         self._values = [array for array, _offset in recorded]
         self._offsets = [offset for _array, offset in recorded]
         #: the results.csv columns of :meth:`recorded_arrays`' values side by side
@@ -224,7 +224,7 @@ class PartRun:
     end_ns: int | None = None
     violation: Violation | None = None
     settled: bool = False  #: its columns after ``keep`` have been emptied
-    columns: list[tuple[int, int, tuple[str, str, str]]] = field(default_factory=list)
+    columns: list[tuple[int, int, Recorded]] = field(default_factory=list)
 
     @cached_property
     def column_index(self) -> np.ndarray:
@@ -265,7 +265,7 @@ class PartRun:
         stepped = self.stepped_s
         return {
             "blocks": list(simulation.blocks),
-            "signals": [f"{label}.{port}" for _block, port, label in self.part.signals],
+            "signals": [s.signal for s in self.part.signals],
             "status": self.status,
             "reason": self.reason,
             "violation": self.violation.as_dict() if self.violation else None,
@@ -304,7 +304,7 @@ def advance_part(run: PartRun, until_ns: int, record_ns: int, setup: bool = Fals
     run.started = True
 
 
-def start_part(run: PartRun, rows: ResultRows, columns: dict[tuple[str, str, str], int], end_ns: int, profile: bool,
+def start_part(run: PartRun, rows: ResultRows, columns: dict[Recorded, int], end_ns: int, profile: bool,
                between_ticks: Callable[[int], None]) -> None:
     """Give the part its recorder and take its first tick (setup and compiled-code loading
     stay out of its stepping time)."""
@@ -325,7 +325,7 @@ class SerialParts:
     methods as :class:`cdrm_cosim.parallel_parts.ParallelParts`: ``first_tick``,
     ``advance``, ``interrupted``, ``close``."""
 
-    def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[tuple[str, str, str], int], end_ns: int,
+    def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[Recorded, int], end_ns: int,
                  profile: bool, between_ticks: Callable[[int], None]):
         self._runs, self._rows, self._columns = runs, rows, columns
         self._end_ns, self._profile, self._between_ticks = end_ns, profile, between_ticks

@@ -1,6 +1,7 @@
 """Malformed experiment files: each is refused before anything runs, with one line naming
 the file, the key and the reason, and exit code 2."""
 
+import json
 import subprocess
 import sys
 
@@ -71,6 +72,13 @@ CASES = [
     ("interval and decimation", "[blocks.ref]", "[outputs]\ninterval = 0.002\ndecimation = 2\n\n[blocks.ref]",
      "outputs.interval: give either interval or decimation"),
     ("bad TOML", "[blocks.pid]", "[blocks.pid", "invalid TOML"),
+    ("renamed unknown output", "[blocks.ref]", '[outputs]\nsignals = ["plant.height as plant.h"]\n\n[blocks.ref]',
+     "outputs.signals[0]: no output 'plant.height'"),
+    ("renamed to nothing", "[blocks.ref]", '[outputs]\nsignals = ["pid.command as force"]\n\n[blocks.ref]',
+     "outputs.signals[0]: expected 'block.port', got 'force'"),
+    ("limit on the port's own name once renamed", "[blocks.ref]",
+     '[outputs]\nsignals = ["pid.command as pid.force"]\n\n[limits]\n"pid.command" = [-1.0, 1.0]\n\n[blocks.ref]',
+     "limits.pid.command: 'pid.command' is not a recorded output"),
 ]
 
 
@@ -195,7 +203,7 @@ blocks.allocator = { type = "tension_allocator", period = 0.001, params = { robo
     wired = load_experiment(path, fidelity="ideal-cable")
     blocks = {name for part in wired.parts for name in part.simulation.blocks}
     assert blocks == {"plant", "controller", "allocator"}
-    assert [label for _b, _p, label in wired.signals] == ["plant"]
+    assert [s.label for s in wired.signals] == ["plant"]
     assert wired.table["plant"]["fidelity"] == "ideal-cable" and "variants" not in wired.table
     assert not wired.table["events"]
     # --set wins over what the level's variant sets
@@ -212,4 +220,20 @@ def test_two_named_plants_in_one_experiment(tmp_path):
     experiment = load_experiment(path)
     blocks = {name for part in experiment.parts for name in part.simulation.blocks}
     assert {"left", "right_drive", "right_arm", "controller"} == blocks
-    assert ("right_arm", "q", "right") in experiment.signals or ("right_arm", "q", "right_arm") in experiment.signals
+    assert {("right_arm", "q", "right"), ("right_arm", "q", "right_arm")} & {s[:3] for s in experiment.signals}
+
+
+def test_a_recorded_output_takes_the_name_it_is_given(tmp_path):
+    """``"block.port as label.name"`` names the columns (a disturbance source's ``q`` as its
+    force); the unit, [limits] and run.json's signals follow the new name."""
+    path = tmp_path / "renamed.toml"
+    path.write_text(GOOD.replace("[blocks.ref]", '[outputs]\nsignals = ["ref.q", "pid.command as push.force"]\n\n'
+                                 '[limits]\n"push.force" = [-1.0, 1.0]\n\n[blocks.ref]', 1))
+    out = tmp_path / "run"
+    assert cli.main(["run", str(path), "--out", str(out), "--no-figures"]) == 1  # the PID pushes harder than 1 N
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert header == ["time", "ref.q", "push.force"]
+    metadata = json.loads((out / "run.json").read_text())
+    assert metadata["units"]["push.force"] == "N"  # the unit of plant.force, which it drives
+    assert {"block": "push", "port": "force", "columns": ["push.force"]} in metadata["signals"]
+    assert (metadata["violation"]["block"], metadata["violation"]["port"]) == ("push", "force")

@@ -557,7 +557,7 @@ def test_a_failed_part_keeps_shared_columns_and_can_be_reported(tmp_path, capsys
     path.write_text(TWO_PARTS.format(fail_at=0.3))
     experiment = load_experiment(path)
     assert [p.name for p in experiment.parts] == ["a_loop", "b_loop"]
-    assert ("wave", "q", "wave") in experiment.parts[0].signals  # the first part owns the reference's columns
+    assert ("wave", "q", "wave", "q") in experiment.parts[0].signals  # the first part owns the reference's columns
     out = tmp_path / "run"
     assert cli.main(["run", str(path), "--out", str(out), "--no-figures", "--report", str(tmp_path / "r.md")]) == 1
     metadata = json.loads((out / "run.json").read_text())

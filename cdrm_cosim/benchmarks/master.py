@@ -264,7 +264,7 @@ def _loops(args: argparse.Namespace) -> list[dict]:
         for index, part in enumerate(first.parts):
             def loop_seconds() -> float:
                 simulation = load_experiment(path, overrides, level).parts[index].simulation
-                arrays = [simulation.signal(block, port) for block, port, _label in part.signals]
+                arrays = [simulation.signal(s.block, s.port) for s in part.signals]
                 recorder = _Memory(arrays, first.duration_ns // simulation.tick_ns)
                 seconds = _stepped(simulation, first.duration_ns, [recorder])
                 compiled[0] = simulation.compiled_ticks > 0
