@@ -88,7 +88,7 @@ class Sweep:
 
 
 def _overrides(values: dict[str, Any] | None) -> list[str]:
-    from cdrm_cosim.sweep.spec import toml_value
+    from cdrm_cosim.sweeps.spec import toml_value
 
     return [f"{key}={toml_value(value)}" for key, value in (values or {}).items()]
 
@@ -105,7 +105,7 @@ def run(experiment: str | Path, set: dict[str, Any] | None = None, fidelity: str
     from cdrm_cosim.parallel_parts import parse_jobs
     from cdrm_cosim.runner import run_experiment
 
-    processes = parse_jobs(jobs, "jobs")
+    processes = parse_jobs(jobs)
     loaded = load_experiment(experiment, _overrides(set), fidelity)
     out_dir = Path(out) if out is not None else Path("runs") / loaded.spec.experiment.name
     outcome = run_experiment(loaded, out_dir, show_progress=progress, jobs=processes)
@@ -121,16 +121,16 @@ def sweep(sweep_file: str | Path, out: str | Path | None = None, workers: int | 
           max_members: int | None = None, set: dict[str, Any] | None = None) -> Sweep:  # noqa: A002
     """Run a sweep file (default output ``runs/sweeps/<sweep name>``) and return the sweep; a
     sweep of more than ``max_members`` members (default
-    :data:`~cdrm_cosim.sweep.spec.MAX_MEMBERS`) is refused before any member is made. ``set``
+    :data:`~cdrm_cosim.sweeps.spec.MAX_MEMBERS`) is refused before any member is made. ``set``
     overrides experiment values of every member, as ``run()``'s does."""
-    from cdrm_cosim.sweep.engine import run_sweep
-    from cdrm_cosim.sweep.spec import MAX_MEMBERS, default_out, load_sweep
+    from cdrm_cosim.sweeps.engine import run_sweep
+    from cdrm_cosim.sweeps.spec import MAX_MEMBERS, default_out, load_sweep
 
     spec = load_sweep(sweep_file, _overrides(set))
     out_dir = Path(out) if out is not None else default_out(spec)
     outcome = run_sweep(spec, out_dir, workers, scheduler, resume, max_members=MAX_MEMBERS if max_members is None else max_members)
     if figures:
-        from cdrm_cosim.sweep.figures import plot_sweep
+        from cdrm_cosim.sweeps.figures import plot_sweep
 
         plot_sweep(outcome, bool(spec.random))
     return Sweep(out_dir)

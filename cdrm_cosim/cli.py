@@ -21,7 +21,7 @@ from typing import Sequence
 
 from cdrm_cosim import __version__
 from cdrm_cosim.collector import paused
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.errors import UsageError, on_command_line
 
 #: exit codes of the signals (128 + the signal number, as a shell reports them)
 EXIT_SIGINT, EXIT_SIGTERM, EXIT_SIGPIPE = 130, 143, 141
@@ -80,6 +80,10 @@ def build_parser(argv: Sequence[str] = ()):
         command = sub.add_parser(name, help=help_text, description=module.__doc__)
         module.add_arguments(command)
         command.set_defaults(run=module.run)
+        #: the command's flags by argument name, to show an error about an argument
+        #: (named as the API names it) in the command line's words
+        parser.flags = {action.dest: max(action.option_strings, key=len)
+                        for action in command._actions if action.option_strings}
     return parser
 
 
@@ -148,6 +152,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = {}
     if threading.current_thread() is threading.main_thread():
         previous = {number: signal.signal(number, _interrupt) for number in (signal.SIGINT, signal.SIGTERM)}
+    parser = None
     try:
         if args_list == ["--version"]:
             print(f"cdrm-cosim {__version__}")
@@ -173,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.flush()
             return code
         except (UsageError, ConfigError) as err:
-            _print_error(f"error: {err}")
+            _print_error(f"error: {on_command_line(err, getattr(parser, 'flags', {}))}")
             return 2
     except BrokenPipeError:
         _quiet_stdout()

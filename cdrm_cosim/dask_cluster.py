@@ -6,14 +6,29 @@ from __future__ import annotations
 
 import logging
 
+from cdrm_cosim.errors import bad_argument
+
+
+def check_cluster_arguments(workers: int | None, scheduler: str | None) -> None:
+    """``workers`` a whole number ≥ 1 or None, and not both it and ``scheduler``: else a
+    one-line UsageError about them."""
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise bad_argument("workers", f"must be a whole number >= 1, got {workers!r}")
+    if workers is not None and scheduler:
+        raise bad_argument(("workers", "scheduler"), "give one of them (a scheduler's cluster has its own workers)")
+
 
 def dask_client(workers: int | None, scheduler: str | None):
     """(client, cluster): a client of the scheduler at ``scheduler`` (cluster None), else of a
     new local cluster of ``workers`` processes (default 2), one thread each; close both."""
     from distributed import Client, LocalCluster
 
+    check_cluster_arguments(workers, scheduler)
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        try:
+            return Client(scheduler, timeout="30s"), None
+        except OSError as err:
+            raise bad_argument("scheduler", f"cannot reach {scheduler}: {err}") from None
     cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
     return Client(cluster), cluster

@@ -1,9 +1,57 @@
-"""Errors a user causes on the command line (data-file errors are
-:class:`plant_models.datafiles.ConfigError`)."""
+"""Errors a user causes with a command-line value or an API argument (data-file errors are
+:class:`plant_models.datafiles.ConfigError`).
+
+An error about named arguments carries their names as the API calls them (``options``:
+``fidelity``, ``ranges``) and begins its message with them; the command line shows its own
+flags in their place (:func:`on_command_line`: ``ranges: …`` from ``cdrm_cosim.workspace``
+is ``--range: …`` from ``cdrm-cosim workspace``)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+from plant_models.datafiles import ConfigError
 
 
 class UsageError(ValueError):
-    """A bad command-line value; the message is the one line shown to the user."""
+    """A bad command-line value or API argument; the message is the one line shown to the
+    user. ``options``: the arguments the message begins with (see :func:`bad_argument`)."""
+
+    def __init__(self, message: str, options: Sequence[str] = ()):
+        super().__init__(message)
+        self.options = tuple(options)
+
+
+class ArgumentConfigError(ConfigError):
+    """A file that does not fit an argument given with it (an experiment that declares no
+    level ``fidelity``): ``FILE: fidelity: reason``, on the command line ``FILE: --fidelity: reason``."""
+
+    def __init__(self, file, option: str, reason: str):
+        super().__init__(file, option, reason)
+        self.options = (option,)
+
+
+def bad_argument(options: str | Sequence[str], reason: str) -> UsageError:
+    """The error ``OPTION[/OPTION…]: reason`` about the arguments ``options`` (API names)."""
+    names = (options,) if isinstance(options, str) else tuple(options)
+    return UsageError(f"{'/'.join(names)}: {reason}", names)
+
+
+def flag_of(option: str, flags: Mapping[str, str]) -> str:
+    """The command line's flag of the API argument ``option``: ``flags``' entry, else ``--option``."""
+    return flags.get(option) or "--" + option.replace("_", "-")
+
+
+def on_command_line(err: Exception, flags: Mapping[str, str]) -> str:
+    """``err``'s one line with its arguments named by their flags (``flags``: argument name →
+    flag, the command's parser's)."""
+    options = getattr(err, "options", ())
+    if not options:
+        return str(err)
+    shown = "/".join(flag_of(o, flags) for o in options)
+    if isinstance(err, ConfigError):
+        return str(ConfigError(err.file, shown, err.reason))
+    return shown + str(err)[len("/".join(options)):]
 
 
 class StopRequested(Exception):

@@ -37,6 +37,7 @@ from typing import Any, NamedTuple
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError, StartValueError
+from cdrm_cosim.errors import ArgumentConfigError
 from cdrm_cosim.orchestrator.coupling import COUPLINGS
 from cdrm_cosim.orchestrator.parts import independent_parts
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tick, seconds_to_ns
@@ -232,7 +233,7 @@ def apply_overrides(table: dict, overrides: list[str], path: Path) -> dict:
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
-            raise ConfigError(path, "--set", f"expected key=value, got {item!r}")
+            raise ArgumentConfigError(path, "set", f"expected key=value, got {item!r}")
         try:
             value = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:
@@ -460,7 +461,7 @@ def select_level(table: dict, variants: dict[str, VariantSection], path: Path,
     plants = _plant_tables(table)
     if not plants:
         if fidelity is not None:
-            raise ConfigError(path, "--fidelity", "the experiment has no robot plant ([plant] or [plants.NAME])")
+            raise ArgumentConfigError(path, "fidelity", "the experiment has no robot plant ([plant] or [plants.NAME])")
         if variants:
             raise ConfigError(path, "variants", "variants choose a plant fidelity level, but there is no robot plant")
         return table, None, ()
@@ -471,14 +472,14 @@ def select_level(table: dict, variants: dict[str, VariantSection], path: Path,
             raise ConfigError(path, f"{key}.fidelity", f"level {plant.get('fidelity')!r} has no [variants] table "
                                                        f"(declared: {', '.join(declared)})")
     if fidelity is not None and fidelity not in declared:
-        raise ConfigError(path, "--fidelity", f"level {fidelity!r} is not declared by this experiment (declared: "
+        raise ArgumentConfigError(path, "fidelity", f"level {fidelity!r} is not declared by this experiment (declared: "
                                               f"{', '.join(declared) or 'none: its plants are at different levels'}); "
                                               f"a [variants.{fidelity}] table declares it")
     level = fidelity or (next(iter(file_levels)) if len(file_levels) == 1 else None)
     if variants and level is None:  # no variant wires plants at different levels
         shown_levels = ", ".join(f"{key} at {t.get('fidelity')!r}" for key, t in plants)
-        raise ConfigError(path, "--fidelity", f"the plants are at different levels ({shown_levels}); the experiment's "
-                                              f"[variants] wire one level for every plant: give --fidelity LEVEL "
+        raise ArgumentConfigError(path, "fidelity", f"the plants are at different levels ({shown_levels}); the experiment's "
+                                              f"[variants] wire one level for every plant: give one of them "
                                               f"(declared: {', '.join(declared)})")
     if fidelity is not None:
         for key, _plant in plants:
@@ -670,8 +671,8 @@ def _level_that_runs(plant_specs: dict[str, PlantSection], fidelity: str | None,
     if wanted is not None and ran and ran != {wanted}:
         others = ", ".join(f"{'plant' if n == 'plant' else f'plants.{n}'}.fidelity = {v!r}"
                            for n, v in levels.items() if v != wanted)
-        source = f"--fidelity {wanted}" if fidelity else f"the level {wanted!r} the experiment was wired for"
-        raise ConfigError(path, "--set", f"{others} contradicts {source} (use --fidelity alone to change the level)")
+        source = f"the level {wanted!r} asked" if fidelity else f"the level {wanted!r} the experiment was wired for"
+        raise ArgumentConfigError(path, "set", f"{others} contradicts {source} (give the level alone to change it)")
     return actual
 
 

@@ -33,7 +33,7 @@ from typing import Callable
 
 import numpy as np
 
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.errors import bad_argument
 from cdrm_cosim.experiment import Recorded
 from cdrm_cosim.stepping import (PartProgress, PartRecorder, PartRun, ResultRows, advance_part, chunk_ends,
                                  start_part)
@@ -51,20 +51,20 @@ REPORT_S = 0.02
 TERMINATED = "its process was sent SIGTERM"
 
 
-def parse_jobs(value: str | int | None, flag: str = "--jobs") -> int | None:
-    """``"auto"`` (or None) → None; a whole number ≥ 1 → itself; else a one-line UsageError."""
+def parse_jobs(value: str | int | None) -> int | None:
+    """The ``jobs`` argument: ``"auto"`` (or None) → None; a whole number ≥ 1 → itself; else
+    a one-line UsageError."""
     if value is None or (isinstance(value, str) and value.strip() == "auto"):
         return None
+    number = value
     if isinstance(value, str):
         try:
-            value = int(value.strip())
+            number = int(value.strip())
         except ValueError:
-            raise UsageError(f"{flag}: must be 'auto' or a whole number >= 1, got {value!r}") from None
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise UsageError(f"{flag}: must be 'auto' or a whole number >= 1, got {value!r}")
-    if value < 1:
-        raise UsageError(f"{flag}: must be 'auto' or a whole number >= 1, got {value}")
-    return value
+            number = None
+    if isinstance(number, bool) or not isinstance(number, int) or number < 1:
+        raise bad_argument("jobs", f"must be 'auto' or a whole number >= 1, got {value!r}")
+    return number
 
 
 def usable_cpus() -> int:

@@ -362,9 +362,9 @@ def test_motor_torques_are_named_by_motor(drawn):
 # --- sweep figures --------------------------------------------------------------------------
 
 def test_sweep_axes_are_the_parameters_short_name_and_unit(tmp_path, monkeypatch):
-    from cdrm_cosim.sweep.engine import MemberResult, SweepOutcome, member_metrics
-    from cdrm_cosim.sweep.figures import plot_sweep
-    from cdrm_cosim.sweep.spec import Member
+    from cdrm_cosim.sweeps.engine import MemberResult, SweepOutcome, member_metrics
+    from cdrm_cosim.sweeps.figures import plot_sweep
+    from cdrm_cosim.sweeps.spec import Member
 
     captured = Captured()
     original = F.save

@@ -84,7 +84,7 @@ def test_run_json_records_the_level_that_ran(tmp_path):
 def test_a_set_that_contradicts_fidelity_is_refused():
     """--fidelity split with --set plants.pid.fidelity=motor-cable would run pid at motor-cable
     wired for split while run.json said split: a one-line error instead."""
-    with pytest.raises(ConfigError, match="contradicts --fidelity split"):
+    with pytest.raises(ConfigError, match="set: plants.pid.fidelity = 'motor-cable' contradicts the level 'split' asked"):
         load_experiment(FLAGSHIP, ["plants.pid.fidelity=motor-cable"], "split")
     with pytest.raises(ConfigError, match="different levels"):  # was a KeyError: None
         load_experiment(FLAGSHIP, ["plants.adaptive.fidelity=split"])

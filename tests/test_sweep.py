@@ -19,8 +19,8 @@ import pytest
 
 from cdrm_cosim import cli
 from cdrm_cosim.experiment import apply_overrides
-from cdrm_cosim.sweep.engine import run_sweep
-from cdrm_cosim.sweep.spec import load_sweep, toml_value
+from cdrm_cosim.sweeps.engine import run_sweep
+from cdrm_cosim.sweeps.spec import load_sweep, toml_value
 from plant_models.datafiles import ConfigError
 from waiting import DEADLINE_S, wait_until
 
@@ -82,7 +82,7 @@ def _huge_grid(tmp_path: Path) -> Path:
 
 
 def test_a_huge_grid_is_refused_before_any_member_is_made(tmp_path, capsys, monkeypatch):
-    from cdrm_cosim.sweep.spec import SweepSpec
+    from cdrm_cosim.sweeps.spec import SweepSpec
 
     path = _huge_grid(tmp_path)
     assert load_sweep(path).member_count == 10**12
@@ -100,7 +100,7 @@ def test_a_huge_grid_is_refused_before_any_member_is_made(tmp_path, capsys, monk
         run_sweep(load_sweep(_sweep_file(tmp_path, '[grid]\n"a.b" = [1, 2, 3, 4, 5, 6]\n', name="six")),
                   tmp_path / "out", max_members=5)
     assert cli.main(["sweep", str(path), "--max-members", "0"]) == 2
-    assert "--max-members: must be >= 1" in capsys.readouterr().err
+    assert "--max-members: must be a whole number >= 1, got 0" in capsys.readouterr().err
 
 
 def test_sigterm_during_expansion_ends_the_sweep_at_once(tmp_path):
@@ -231,9 +231,9 @@ def test_per_coordinate_errors_and_their_figures(tmp_path):
     report's transient computed here from results.csv; its figures are named without
     brackets, and a metric every member shares exactly (t_min held) still gets a histogram."""
     from cdrm_cosim import api
-    from cdrm_cosim.sweep.engine import MemberResult, SweepOutcome, member_metrics
-    from cdrm_cosim.sweep.figures import plot_sweep
-    from cdrm_cosim.sweep.spec import Member
+    from cdrm_cosim.sweeps.engine import MemberResult, SweepOutcome, member_metrics
+    from cdrm_cosim.sweeps.figures import plot_sweep
+    from cdrm_cosim.sweeps.spec import Member
 
     experiment = Path(__file__).resolve().parents[1] / "experiments" / "kntu_x_motion.toml"
     members = tmp_path / "sweep" / "members"
@@ -281,9 +281,9 @@ def test_a_gain_grid_of_vectors_is_drawn_against_the_element_that_varies(tmp_pat
     """A grid over list values (Λ = [λ], Γ = s·(1, 0.1, 0.001, 0.001), as the shipped gain
     grid) is drawn against the first element that differs (λ, s), on a log axis when it spans
     a decade; a parameter that is no number or list of numbers is not drawn."""
-    from cdrm_cosim.sweep.engine import MemberResult, SweepOutcome
-    from cdrm_cosim.sweep.figures import grid_cells, parameter_axes, plot_sweep
-    from cdrm_cosim.sweep.spec import Member
+    from cdrm_cosim.sweeps.engine import MemberResult, SweepOutcome
+    from cdrm_cosim.sweeps.figures import grid_cells, parameter_axes, plot_sweep
+    from cdrm_cosim.sweeps.spec import Member
 
     lambdas, scales = (5.0, 40.0), (0.25, 16.0)
     results = []

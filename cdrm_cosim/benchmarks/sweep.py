@@ -28,8 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> list[dict]:
-    from cdrm_cosim.sweep.engine import prepare, run_sweep
-    from cdrm_cosim.sweep.spec import load_sweep
+    from cdrm_cosim.sweeps.engine import prepare, run_sweep
+    from cdrm_cosim.sweeps.spec import load_sweep
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="cdrm-cosim-bench-sweep-") as tmp:

@@ -13,8 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from cdrm_cosim.errors import UsageError
-from cdrm_cosim.sweep.spec import MAX_MEMBERS
+from cdrm_cosim.sweeps.spec import MAX_MEMBERS
 
 NAME = "sweep"
 HELP = "run a parameter sweep or Monte Carlo study on Dask"
@@ -36,16 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdrm_cosim.sweep.engine import DIVERGED, run_sweep
-    from cdrm_cosim.sweep.figures import plot_sweep
-    from cdrm_cosim.sweep.spec import default_out, load_sweep
+    from cdrm_cosim.dask_cluster import check_cluster_arguments
+    from cdrm_cosim.sweeps.engine import DIVERGED, run_sweep
+    from cdrm_cosim.sweeps.figures import plot_sweep
+    from cdrm_cosim.sweeps.spec import default_out, load_sweep
 
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        raise UsageError("--workers: the scheduler's cluster decides its workers; give one of --workers, --scheduler")
-    if args.max_members < 1:
-        raise UsageError(f"--max-members: must be >= 1, got {args.max_members}")
+    check_cluster_arguments(args.workers, args.scheduler)
     spec = load_sweep(args.sweep, args.overrides)
     count = spec.check_member_count(args.max_members)
     out = args.out or default_out(spec)

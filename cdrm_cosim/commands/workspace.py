@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.errors import bad_argument
 from cdrm_cosim.workspaces.analysis import CLEARANCE
 
 NAME = "workspace"
@@ -22,11 +22,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("robot", metavar="ROBOT", help="robot name or robot file")
     parser.add_argument("--criterion", action="append", metavar="NAME",
                         help="wrench-closure | wrench-feasible | static | interference | all (repeatable; default all)")
-    parser.add_argument("--range", action="append", default=[], metavar="NAME=LOW:HIGH:POINTS",
+    parser.add_argument("--range", dest="ranges", action="append", default=[], metavar="NAME=LOW:HIGH:POINTS",
                         help="a coordinate's box and resolution (repeatable), robot units")
     parser.add_argument("--at", action="append", default=[], metavar="NAME=VALUE",
                         help="fix a coordinate not ranged (default: the robot's home pose)")
-    parser.add_argument("--orientation", action="append", default=[], metavar="NAME=V1,V2,...",
+    parser.add_argument("--orientation", dest="orientations", action="append", default=[], metavar="NAME=V1,V2,...",
                         help="a set of values of a coordinate: a grid point passes when every combination does")
     parser.add_argument("--poses", type=Path, metavar="CSV", help="a pose list (header: the robot's coordinates) instead of a box")
     parser.add_argument("--force", type=float, default=0.0, metavar="N", help="wrench set: ± N on every force row (default 0)")
@@ -44,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cdrm_cosim.dask_cluster import check_cluster_arguments
     from cdrm_cosim.family import load_model
     from cdrm_cosim.runner import _Progress
     from cdrm_cosim.workspaces import analyse_robot, path_of_run
@@ -51,20 +52,17 @@ def run(args: argparse.Namespace) -> int:
     from cdrm_cosim.workspaces.analysis import WrenchSet, evaluate
     from cdrm_cosim.workspaces.poses import PoseGrid, parse_range, parse_values, poses_from_csv
 
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
-    if args.workers is not None and args.scheduler:
-        raise UsageError("--workers: give one of --workers, --scheduler")
+    check_cluster_arguments(args.workers, args.scheduler)
     robot = load_model(args.robot)
     grid = poses = None
     if args.poses is not None:
-        if args.range or args.orientation:
-            raise UsageError("--poses: give a pose list or a box (--range), not both")
+        if args.ranges or args.orientations:
+            raise bad_argument(("ranges", "poses"), "give a box or a pose list, one of them")
         poses = poses_from_csv(args.poses, robot)
     else:
-        grid = PoseGrid(dict(parse_range(r) for r in args.range),
-                        {name: values[0] for name, values in (parse_values(a, "--at") for a in args.at)},
-                        dict(parse_values(o, "--orientation") for o in args.orientation))
+        grid = PoseGrid(dict(parse_range(r) for r in args.ranges),
+                        {name: values[0] for name, values in (parse_values(a, "at") for a in args.at)},
+                        dict(parse_values(o, "orientations") for o in args.orientations))
     wrench_set = WrenchSet(args.force, args.moment, args.payload)
     bar = _Progress(total=len(poses) if poses is not None else grid.count, unit="pose", desc=robot.name,
                     delay=1.0, unit_scale=True)

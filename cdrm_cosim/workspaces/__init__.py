@@ -16,7 +16,8 @@ from typing import Any, Callable
 import numpy as np
 
 from cdrm_cosim.cable.bounds import reported
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.dask_cluster import check_cluster_arguments
+from cdrm_cosim.errors import bad_argument
 from cdrm_cosim.workspaces.analysis import CLEARANCE, CRITERIA, WrenchSet, criteria_of
 from cdrm_cosim.workspaces.poses import PoseGrid
 
@@ -32,7 +33,7 @@ def _criteria_for(robot, names) -> tuple[str, ...]:
     spans = type(robot).cable_segments is not CableRobot.cable_segments
     if not spans and "interference" in criteria:
         if "all" not in ([names] if isinstance(names, str) else list(names)):
-            raise UsageError(f"--criterion interference: robot {robot.name!r} gives no free cable spans")
+            raise bad_argument("criterion", f"interference: robot {robot.name!r} gives no free cable spans")
         criteria = tuple(c for c in criteria if c != "interference")
     return criteria
 
@@ -49,12 +50,15 @@ def analyse_robot(robot_name: str, criterion="all", grid: PoseGrid | None = None
     from cdrm_cosim.workspaces.engine import analyse
     from cdrm_cosim.workspaces.outputs import summary
 
+    check_cluster_arguments(workers, scheduler)
     robot = load_model(str(robot_name))
     criteria = _criteria_for(robot, criterion)
-    if clearance < 0 or wrench_set.force < 0 or wrench_set.moment < 0 or wrench_set.payload < 0:
-        raise UsageError("--clearance/--force/--moment/--payload: must be >= 0")
+    negative = [name for name, value in (("clearance", clearance), ("force", wrench_set.force),
+                                         ("moment", wrench_set.moment), ("payload", wrench_set.payload)) if value < 0]
+    if negative:
+        raise bad_argument(negative, "must be >= 0")
     if (grid is None) == (poses is None):
-        raise UsageError("give a box (--range) or a pose list (--poses), not both")
+        raise bad_argument(("ranges", "poses"), "give a box or a pose list, one of them")
     if grid is not None:
         grid.check(robot)
         poses, points = grid.poses(robot)
@@ -106,13 +110,13 @@ def path_of_run(run_dir: Path, robot, signal: str | None = None, samples: int = 
     try:
         table = pd.read_csv(Path(run_dir) / "results.csv")
     except (OSError, ValueError) as err:
-        raise UsageError(f"--path {run_dir}: {str(err).splitlines()[0]}") from None
+        raise bad_argument("path", f"{run_dir}: {str(err).splitlines()[0]}") from None
     names = [c[: -len("[1]")] for c in table.columns if c.endswith("[1]")]
     found = [n for n in names if f"{n}[{robot.n_dof}]" in table.columns and f"{n}[{robot.n_dof + 1}]" not in table.columns]
     chosen = signal or next((n for n in found if n.split(".", 1)[1] in ("position", "q", "x", "y")), None)
     if chosen is None or chosen not in found:
-        raise UsageError(f"--path {run_dir}: no recorded signal {signal or 'of the pose'} with {robot.n_dof} elements "
-                         f"(--path-signal: one of {', '.join(found) or 'none'})")
+        raise bad_argument("path", f"{run_dir}: no recorded signal {signal or 'of the pose'} with {robot.n_dof} "
+                                   f"elements (the pose signal is one of {', '.join(found) or 'none'})")
     every = max(1, len(table) // samples)
     rows = table.iloc[::every]
     return (rows["time"].to_numpy(), rows[[f"{chosen}[{k}]" for k in range(1, robot.n_dof + 1)]].to_numpy(float),

@@ -14,7 +14,7 @@ from itertools import combinations
 
 import numpy as np
 
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.errors import UsageError, bad_argument
 from cdrm_cosim.workspaces import kernels
 
 #: allocation methods that find tensions whenever any exist (the static margin decides as they do)
@@ -57,8 +57,8 @@ def criteria_of(names: str | list[str] | tuple[str, ...]) -> tuple[str, ...]:
         return CRITERIA
     unknown = [n for n in names if n not in CRITERIA]
     if unknown or not names:
-        raise UsageError(f"--criterion: unknown {', '.join(map(repr, unknown)) or 'empty'} "
-                         f"(use {' | '.join(CRITERIA)} | all)")
+        raise bad_argument("criterion", f"unknown {', '.join(map(repr, unknown)) or 'empty'} "
+                           f"(use {' | '.join(CRITERIA)} | all)")
     return tuple(n for n in CRITERIA if n in names)
 
 

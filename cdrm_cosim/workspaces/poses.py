@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdrm_cosim.errors import UsageError
+from cdrm_cosim.errors import UsageError, bad_argument
 
 #: the most poses one analysis holds (each pose's structure matrix and columns in memory)
 MAX_POSES = 20_000_000
@@ -32,19 +32,19 @@ class PoseGrid:
         names = list(self.ranges) + list(self.fixed) + list(self.orientations)
         for name in names:
             if name not in robot.dof_names:
-                raise UsageError(f"--range/--at/--orientation: {robot.name} has no coordinate {name!r} "
+                raise bad_argument(("ranges", "at", "orientations"), f"{robot.name} has no coordinate {name!r} "
                                  f"(its coordinates: {', '.join(robot.dof_names)})")
         if len(set(names)) != len(names):
-            raise UsageError("--range/--at/--orientation: a coordinate is given twice")
+            raise bad_argument(("ranges", "at", "orientations"), "a coordinate is given twice")
         if not self.ranges:
-            raise UsageError("--range: give at least one coordinate's box, NAME=LOW:HIGH:POINTS")
+            raise bad_argument("ranges", "give at least one coordinate's box (low, high, points)")
         for name, (low, high, points) in self.ranges.items():
             if not (np.isfinite(low) and np.isfinite(high)) or not high > low:
-                raise UsageError(f"--range {name}: an empty box ({low!r} to {high!r})")
+                raise bad_argument("ranges", f"{name}: an empty box ({low!r} to {high!r})")
             if points < 1:
-                raise UsageError(f"--range {name}: resolution must be >= 1 point, got {points}")
+                raise bad_argument("ranges", f"{name}: resolution must be >= 1 point, got {points}")
         if any(not values for values in self.orientations.values()):
-            raise UsageError("--orientation: an empty set of values")
+            raise bad_argument("orientations", "an empty set of values")
         count = self.count
         if count > max_poses:
             raise UsageError(f"{count} poses ({self.positions} grid points x {self.orientation_count} orientations) "
@@ -94,16 +94,16 @@ def parse_range(text: str) -> tuple[str, tuple[float, float, int]]:
             raise ValueError
         return name.strip(), (float(parts[0]), float(parts[1]), int(parts[2]))
     except ValueError:
-        raise UsageError(f"--range: expected NAME=LOW:HIGH:POINTS, got {text!r}") from None
+        raise bad_argument("ranges", f"expected NAME=LOW:HIGH:POINTS, got {text!r}") from None
 
 
-def parse_values(text: str, flag: str) -> tuple[str, list[float]]:
+def parse_values(text: str, option: str) -> tuple[str, list[float]]:
     """``NAME=V1,V2,...``."""
     name, _, spec = text.partition("=")
     try:
         return name.strip(), [float(v) for v in spec.split(",") if v.strip()]
     except ValueError:
-        raise UsageError(f"{flag}: expected NAME=VALUE[,VALUE...], got {text!r}") from None
+        raise bad_argument(option, f"expected NAME=VALUE[,VALUE...], got {text!r}") from None
 
 
 def poses_from_csv(path: Path, robot) -> np.ndarray:
@@ -113,15 +113,15 @@ def poses_from_csv(path: Path, robot) -> np.ndarray:
     try:
         table = pd.read_csv(path)
     except (OSError, ValueError) as err:
-        raise UsageError(f"--poses {path}: {str(err).splitlines()[0]}") from None
+        raise bad_argument("poses", f"{path}: {str(err).splitlines()[0]}") from None
     missing = [n for n in robot.dof_names if n not in table.columns]
     if missing:
-        raise UsageError(f"--poses {path}: no column {', '.join(missing)} (the header names {', '.join(robot.dof_names)})")
+        raise bad_argument("poses", f"{path}: no column {', '.join(missing)} (the header names {', '.join(robot.dof_names)})")
     if table.empty:
-        raise UsageError(f"--poses {path}: no poses")
+        raise bad_argument("poses", f"{path}: no poses")
     poses = table[robot.dof_names].to_numpy(dtype=float)
     if not np.all(np.isfinite(poses)):
-        raise UsageError(f"--poses {path}: a pose is not finite")
+        raise bad_argument("poses", f"{path}: a pose is not finite")
     if len(poses) > MAX_POSES:
-        raise UsageError(f"--poses {path}: {len(poses)} poses exceed the memory limit of {MAX_POSES}")
+        raise bad_argument("poses", f"{path}: {len(poses)} poses exceed the memory limit of {MAX_POSES}")
     return poses

@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from cdrm_cosim.dask_cluster import dask_client
+from cdrm_cosim.dask_cluster import check_cluster_arguments, dask_client
 from cdrm_cosim.results import strict_json
-from cdrm_cosim.sweep.spec import MAX_MEMBERS, Member, SweepSpec
+from cdrm_cosim.sweeps.spec import MAX_MEMBERS, Member, SweepSpec
 
 #: the columns of sweep.csv after the parameters and metrics
 TRAILING_COLUMNS = ("status", "wall_time_s")
@@ -155,6 +155,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, workers: int | None = None, schedu
     """Run every member (see the module docstring); ``progress(result, done, total)`` after
     each. A sweep of more than ``max_members`` members is refused (ConfigError) before any
     member is made."""
+    check_cluster_arguments(workers, scheduler)
     spec.check_member_count(max_members)
     members = spec.members()
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from cdrm_cosim.errors import ArgumentConfigError, bad_argument
 from plant_models.datafiles import ConfigError, checked, from_table, non_negative, read_toml, valid_name
 
 #: the distributions of ``[random]`` and their parameters
@@ -106,12 +107,14 @@ class SweepSpec:
         return math.prod(len(values) for values in self.grid.values()) * self.draws
 
     def check_member_count(self, max_members: int = MAX_MEMBERS) -> int:
-        """The member count; a ConfigError when it exceeds ``max_members``."""
+        """The member count; an error about the ``max_members`` argument when it exceeds it."""
+        if isinstance(max_members, bool) or not isinstance(max_members, int) or max_members < 1:
+            raise bad_argument("max_members", f"must be a whole number >= 1, got {max_members!r}")
         count = self.member_count
         if count > max_members:
             what = " x ".join([str(len(v)) for v in self.grid.values()] + ([f"{self.draws} draws"] if self.random else []))
-            raise ConfigError(self.path, "grid" if self.grid else "sweep.samples",
-                              f"{count} members ({what}) exceed the limit of {max_members} (raise it with --max-members)")
+            raise ArgumentConfigError(self.path, "max_members", f"{count} members ({what}, from "
+                                      f"{'grid' if self.grid else 'sweep.samples'}) exceed the limit of {max_members}")
         return count
 
     def members(self) -> list[Member]:
@@ -162,7 +165,7 @@ def default_out(spec: "SweepSpec") -> Path:
 
 def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> SweepSpec:
     """Read and check a sweep file; a one-line ConfigError on any problem (the members'
-    experiment is checked by loading it, see :func:`cdrm_cosim.sweep.engine.check_sweep`).
+    experiment is checked by loading it, see :func:`cdrm_cosim.sweeps.engine.check_sweep`).
     ``overrides`` (``--set KEY=VALUE``) join the file's ``set``: every member gets them,
     before its own varied values."""
     path = Path(path)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cdrm_cosim.sweep.engine import SweepOutcome
+from cdrm_cosim.sweeps.engine import SweepOutcome
 
 
 def pretty_unit(unit: str) -> str:

@@ -1,3 +1,0 @@
-"""Parameter sweeps and Monte Carlo studies on Dask distributed (``docs/sweeps.md``): sweep
-files (:mod:`~cdrm_cosim.sweep.spec`), the engine (:mod:`~cdrm_cosim.sweep.engine`) and the
-figures (:mod:`~cdrm_cosim.sweep.figures`)."""
