@@ -57,10 +57,10 @@ class Run:
 
     @cached_property
     def metrics(self) -> list[dict[str, Any]]:
-        """The report's metrics of every loop (``cdrm_cosim.report.LoopMetrics`` as dicts)."""
+        """The report's metrics of every loop (``cdrm_cosim.reporting.report.LoopMetrics`` as dicts)."""
         if not (self.metadata.get("resolved_experiment") or {}).get("report"):
             return []
-        from cdrm_cosim.report import loop_metrics
+        from cdrm_cosim.reporting.report import loop_metrics
 
         return [m.__dict__ for m in loop_metrics(self.path)]
 
@@ -101,16 +101,16 @@ def run(experiment: str | Path, set: dict[str, Any] | None = None, fidelity: str
     ("auto": one per part, at most one per usable CPU, serial while other threads run in
     this process; 1: serially); the files are the same either way. A bad value raises
     :class:`cdrm_cosim.errors.UsageError`."""
-    from cdrm_cosim.experiment import load_experiment
-    from cdrm_cosim.parallel_parts import parse_jobs
-    from cdrm_cosim.runner import run_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
+    from cdrm_cosim.running.parallel_parts import parse_jobs
+    from cdrm_cosim.running.runner import run_experiment
 
     processes = parse_jobs(jobs)
     loaded = load_experiment(experiment, _overrides(set), fidelity)
     out_dir = Path(out) if out is not None else Path("runs") / loaded.spec.experiment.name
     outcome = run_experiment(loaded, out_dir, show_progress=progress, jobs=processes)
     if figures and outcome.rows:
-        from cdrm_cosim.figures import plot_run
+        from cdrm_cosim.reporting.figures import plot_run
 
         plot_run(out_dir)
     return Run(out_dir)

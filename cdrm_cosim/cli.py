@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Sequence
 
 from cdrm_cosim import __version__
-from cdrm_cosim.collector import paused
+from cdrm_cosim.running.collector import paused
 from cdrm_cosim.errors import UsageError, on_command_line
 
 #: exit codes of the signals (128 + the signal number, as a shell reports them)

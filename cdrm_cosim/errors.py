@@ -66,5 +66,5 @@ class StopRequested(Exception):
 
 class RunDirectoryError(UsageError):
     """A run directory that ``report``, ``plot`` or ``animate`` cannot read as a run (missing,
-    damaged or unfinished files, :mod:`cdrm_cosim.run_dir`): one line naming the file and what
+    damaged or unfinished files, :mod:`cdrm_cosim.reporting.run_dir`): one line naming the file and what
     is wrong with it, exit code 2."""

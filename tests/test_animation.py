@@ -20,7 +20,9 @@ from matplotlib import colormaps  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from cdrm_cosim import animation, api, cli  # noqa: E402
+from cdrm_cosim import api, cli  # noqa: E402
+
+from cdrm_cosim.reporting import animation
 from cdrm_cosim.errors import UsageError  # noqa: E402
 from cdrm_cosim.family import load_model  # noqa: E402
 

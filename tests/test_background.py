@@ -1,4 +1,4 @@
-"""Figures drawn beside the stepping: the forked jobs of :mod:`cdrm_cosim.background` give the
+"""Figures drawn beside the stepping: the forked jobs of :mod:`cdrm_cosim.running.background` give the
 same outcomes as jobs run in place, and ``cdrm-cosim run`` writes the same PNGs either way and
 reports a figure that fails the same way (one line, the exit code, the other runs and the
 report still done)."""
@@ -13,7 +13,7 @@ import pytest
 
 import cdrm_cosim.commands.run as run_command
 from cdrm_cosim import cli
-from cdrm_cosim.background import Background, Outcome
+from cdrm_cosim.running.background import Background, Outcome
 from cdrm_cosim.errors import UsageError
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
@@ -77,7 +77,7 @@ def _killed_while_writing(path: Path) -> None:
     """Save a figure whose PNG encoder writes the first bytes, then the process is killed."""
     from PIL import Image
 
-    from cdrm_cosim import figures
+    from cdrm_cosim.reporting import figures
 
     def partly(_image, file, _filename):
         file.write(b"\x89PNG\r\n\x1a\n")

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from cdrm_cosim.caspr_import import STRAIN_AT_T_MAX
+from cdrm_cosim.loading.caspr_import import STRAIN_AT_T_MAX
 from cdrm_cosim.cli import main
 from cdrm_cosim.family import load_model
 from plant_models.cable.closure import force_closure, holds_static_wrench
@@ -219,7 +219,7 @@ def test_converted_file_names_its_source_and_runs_the_cli(tmp_path, capsys):
 def test_coincident_exits_are_spread(tmp_path):
     """Two cables from one point (as NIST RoboCrane's) get exits 1 mm apart, centred on it,
     along the direction between their attachments at home."""
-    from cdrm_cosim.caspr_import import convert, read_model
+    from cdrm_cosim.loading.caspr_import import convert, read_model
 
     text = SPATIAL[1].read_text().replace("<location>3.0 -2.0 3.0</location>", "<location>-3.0 -2.0 3.0</location>")
     cables = tmp_path / "c.xml"

@@ -9,9 +9,9 @@ motion of 5.4e-3; 0.15 at 0.5 ms, 0.024 at 0.25 ms.)"""
 import numpy as np
 import pandas as pd
 
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.family import load_model
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.running.runner import run_experiment
 
 EXPERIMENT = """
 connections = ["torque.q -> plant.motor_torque"]

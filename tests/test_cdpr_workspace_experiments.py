@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from cdrm_cosim import cli
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 ROBOTS = {"cogiro": ("rest_to_rest", "figure_eight"), "ipanema_1": ("rest_to_rest", "figure_eight"),

@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.report import loop_metrics, write_report
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.reporting.report import loop_metrics, write_report
+from cdrm_cosim.running.runner import run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 SHORT = ["experiment.duration=3.0", "blocks.reference.params.duration=2.0"]
@@ -82,7 +82,7 @@ def test_report_has_figures_and_the_metrics_table(runs, tmp_path):
 def test_model_validation_torques_agree_within_a_tenth_of_a_percent(tmp_path):
     """Paper Fig. 9: the plant (its own CRBA/RNEA and virtual-work cable forces) turns the model's
     tensions into the model's inverse-dynamics torques to 0.1 %; one cable per joint at t_min."""
-    from cdrm_cosim.report import torque_agreement
+    from cdrm_cosim.reporting.report import torque_agreement
 
     experiment = load_experiment(EXPERIMENTS / "cdrm8_model_validation.toml", ["experiment.duration=1.0"])
     assert run_experiment(experiment, tmp_path / "run", show_progress=False).status == "complete"

@@ -11,7 +11,7 @@ import pytest
 from cdrm_cosim import cli
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.errors import StopRequested
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.orchestrator.simulation import Simulation
 from plant_models.fmugen import PlantDefinition, State, Variable, build_fmu
 

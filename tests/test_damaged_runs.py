@@ -1,4 +1,4 @@
-"""``report``, ``plot`` and ``animate`` on damaged run directories (cdrm_cosim/run_dir.py, the
+"""``report``, ``plot`` and ``animate`` on damaged run directories (cdrm_cosim/reporting/run_dir.py, the
 loader the three share): one good short run is made once, copies of it are damaged, and each
 command is run through the CLI in-process. A damaged file is one line on stderr naming the
 file and what is wrong with it, exit code 2, no traceback; where enough is there (a last row

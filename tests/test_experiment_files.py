@@ -176,7 +176,7 @@ def test_fidelity_flag_on_an_experiment_without_robot_plant(tmp_path, capsys):
 def test_variant_drops_blocks_with_their_connections_signals_and_report(tmp_path):
     """A variant's ``drop`` removes the block and everything naming it; ``blocks`` and
     ``connections`` add to the file; the file's plants run at the chosen level."""
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     path = tmp_path / "v.toml"
     path.write_text((CDRM + """
@@ -215,7 +215,7 @@ def test_two_named_plants_in_one_experiment(tmp_path):
     path = tmp_path / "two.toml"
     path.write_text(CDRM.replace("[plant]", "[plants.left]").replace("plant.", "left.")
                     + '\n[plants.right]\nrobot = "cdrm8"\nfidelity = "split"\nperiod = 0.001\n')
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     experiment = load_experiment(path)
     blocks = {name for part in experiment.parts for name in part.simulation.blocks}

@@ -32,9 +32,9 @@ import pytest  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-import cdrm_cosim.animation as A  # noqa: E402
-import cdrm_cosim.figures as F  # noqa: E402
-import cdrm_cosim.report as R  # noqa: E402
+import cdrm_cosim.reporting.animation as A  # noqa: E402
+import cdrm_cosim.reporting.figures as F  # noqa: E402
+import cdrm_cosim.reporting.report as R  # noqa: E402
 from cdrm_cosim import api  # noqa: E402
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"

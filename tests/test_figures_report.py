@@ -15,11 +15,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import cdrm_cosim.figures as F
-import cdrm_cosim.report as R
+import cdrm_cosim.reporting.figures as F
+import cdrm_cosim.reporting.report as R
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.runner import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 EXPERIMENTS = ROOT / "experiments"
@@ -38,7 +38,7 @@ def run_dir(tmp_path_factory):
 
 
 class _Drawn:
-    """Every figure saved through cdrm_cosim.figures.save: its file name and, per axes, the
+    """Every figure saved through cdrm_cosim.reporting.figures.save: its file name and, per axes, the
     labels, legend entries and line labels."""
 
     def __init__(self):

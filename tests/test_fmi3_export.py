@@ -126,7 +126,7 @@ def _experiment_cases():
     import tomllib
     from pathlib import Path
 
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     cases = []
     for path in sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.toml")):

@@ -271,7 +271,7 @@ def test_a_run_from_an_experiment_file_steps_and_stops(build, tmp_path, capsys):
 
 def test_experiment_file_start_values_of_fmi3_variables(counter_fmu, tmp_path):
     """A Float64 start value of an FMI 3.0 FMU given in an experiment file reaches the FMU."""
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     (tmp_path / "Counter.fmu").write_bytes(counter_fmu.read_bytes())
     path = tmp_path / "counter.toml"

@@ -6,9 +6,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.families.cdrm import model as cdrm
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.running.runner import run_experiment
 
 Q0 = [0.11, -0.12, 0.13, -0.14, 0.15, -0.16, 0.17, -0.18]
 

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import pytest
 
 from cdrm_cosim import cli
-from cdrm_cosim.plant_groups import fmu_variable_refusal
+from cdrm_cosim.loading.plant_groups import fmu_variable_refusal
 from plant_models import datafiles
 from plant_models.datafiles import ConfigError, from_table, valid_name
 from plant_models.robot_files import load_robot_file, shipped_robots

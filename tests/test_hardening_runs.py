@@ -23,9 +23,9 @@ from cdrm_cosim import cli
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES, PythonBlock, register_block
 from cdrm_cosim.errors import StopRequested
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.results import CsvStream, OutputError, inside
-from cdrm_cosim.runner import run_directory, run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.results import CsvStream, OutputError, inside
+from cdrm_cosim.running.runner import run_directory, run_experiment
 from plant_models.datafiles import ConfigError
 from waiting import DEADLINE_S, catches, data_rows, has_loaded, wait_until
 

@@ -15,6 +15,10 @@ The rules:
    imports no family module: it reaches families only through the registries
    `plant_models.family` and `cdrm_cosim.family`, which discover them at run time.
 5. The module import graph has no cycle.
+6. The stages a run passes through import no later stage: `cdrm_cosim.loading` (the
+   experiment read and built) imports nothing of `cdrm_cosim.running` (stepping and
+   recording it) or `cdrm_cosim.reporting` (drawing and reporting its results), and
+   `running` nothing of `reporting`.
 """
 
 from __future__ import annotations
@@ -103,6 +107,19 @@ def violations_generic_names_family(edges: list[Edge]) -> list[Edge]:
     return [(a, b) for a, b in edges if family_of(a) is None and family_of(b) is not None]
 
 
+#: the stages of a run, in the order its data passes through them
+STAGES = ("cdrm_cosim.loading", "cdrm_cosim.running", "cdrm_cosim.reporting")
+
+
+def stage_of(name: str) -> int | None:
+    return next((k for k, stage in enumerate(STAGES) if within(name, stage)), None)
+
+
+def violations_stage_order(edges: list[Edge]) -> list[Edge]:
+    return [(a, b) for a, b in edges
+            if stage_of(a) is not None and stage_of(b) is not None and stage_of(b) > stage_of(a)]
+
+
 def cycle(edges: list[Edge]) -> list[str] | None:
     """One import cycle (first module repeated at the end), or None; self-edges are ignored."""
     graph: dict[str, set[str]] = {}
@@ -145,41 +162,52 @@ def test_generic_code_names_no_family():
         "generic code must reach families only through the registries", offending)
 
 
+def test_a_stage_of_a_run_imports_no_later_stage():
+    offending = violations_stage_order(EDGES)
+    assert not offending, report("loading must not import running or reporting, running not reporting", offending)
+    assert all(stage_of(module) is not None for module in
+               ("cdrm_cosim.loading.experiment", "cdrm_cosim.running.runner", "cdrm_cosim.reporting.report"))
+
+
 def test_import_graph_has_no_cycle():
     found = cycle(EDGES)
     assert found is None, "import cycle: " + " -> ".join(found or [])
 
 
 def test_parser_sees_imports():
-    assert ("cdrm_cosim.experiment", "cdrm_cosim.plant_groups") in EDGES
+    assert ("cdrm_cosim.loading.experiment", "cdrm_cosim.loading.plant_groups") in EDGES
     assert len(EDGES) >= 100, f"only {len(EDGES)} import edges found"
-    source = ("from . import plant_groups, no_such_name\nfrom .blocks import base\n"
+    source = ("from . import plant_groups, no_such_name\nfrom ..blocks import base\n"
               "from plant_models.datafiles import checked\nimport numpy, os.path\n"
               "def f():\n    import cdrm_cosim.orchestrator.schedule\n")
-    assert imports_of("cdrm_cosim.experiment", ast.parse(source), False) == {
-        ("cdrm_cosim.experiment", "cdrm_cosim.plant_groups"),
-        ("cdrm_cosim.experiment", "cdrm_cosim"),
-        ("cdrm_cosim.experiment", "cdrm_cosim.blocks.base"),
-        ("cdrm_cosim.experiment", "plant_models.datafiles"),
-        ("cdrm_cosim.experiment", "cdrm_cosim.orchestrator.schedule"),
+    assert imports_of("cdrm_cosim.loading.experiment", ast.parse(source), False) == {
+        ("cdrm_cosim.loading.experiment", "cdrm_cosim.loading.plant_groups"),
+        ("cdrm_cosim.loading.experiment", "cdrm_cosim.loading"),
+        ("cdrm_cosim.loading.experiment", "cdrm_cosim.blocks.base"),
+        ("cdrm_cosim.loading.experiment", "plant_models.datafiles"),
+        ("cdrm_cosim.loading.experiment", "cdrm_cosim.orchestrator.schedule"),
     }
 
 
 def test_rules_catch_planted_bugs():
     planted = [
-        ("plant_models.export", "cdrm_cosim.runner"),                     # rule 1
+        ("plant_models.export", "cdrm_cosim.running.runner"),                     # rule 1
         ("plant_models.fmugen.csource", "plant_models.datafiles"),        # rule 2
         ("cdrm_cosim.families.a.model", "plant_models.families.b.plant"),  # rule 3
         ("plant_models.cable.winch", "cdrm_cosim.families.a.model"),      # rule 4 (+1)
         ("cdrm_cosim.families.a.model", "plant_models.families.a.plant"),  # allowed
-        ("cdrm_cosim.runner", "cdrm_cosim.family"),                       # allowed
+        ("cdrm_cosim.running.runner", "cdrm_cosim.family"),                       # allowed
         ("m.a", "m.b"), ("m.b", "m.c"), ("m.c", "m.a"), ("m.d", "m.d"),   # rule 5
+        ("cdrm_cosim.loading.experiment", "cdrm_cosim.running.runner"),  # rule 6
+        ("cdrm_cosim.running.runner", "cdrm_cosim.reporting.figures"),   # rule 6
+        ("cdrm_cosim.reporting.report", "cdrm_cosim.running.results"),   # allowed: an earlier stage
     ]
     assert violations_plant_independent(planted) == [planted[0], planted[3]]
     assert violations_generator_standalone(planted) == [planted[1]]
     assert violations_cross_family(planted) == [planted[2]]
     assert violations_generic_names_family(planted) == [planted[3]]
+    assert violations_stage_order(planted) == [planted[10], planted[11]]
     found = cycle(planted)
     assert found is not None and set(found) == {"m.a", "m.b", "m.c"}
     assert found[0] == found[-1]
-    assert cycle(planted[:6] + [("m.d", "m.d")]) is None
+    assert cycle(planted[:6] + [("m.d", "m.d")] + planted[10:]) is None

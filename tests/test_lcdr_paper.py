@@ -11,9 +11,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.family import load_model
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.running.runner import run_experiment
 from plant_models.export import ensure_fmu
 from fmu_slave import Slave, vec
 

@@ -12,10 +12,10 @@ import pytest
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.python_block import PythonBlock
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError
 from cdrm_cosim.orchestrator.simulation import Simulation
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.running.runner import run_experiment
 from waiting import DEADLINE_S, data_rows, wait_until
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"

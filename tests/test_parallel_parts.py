@@ -20,11 +20,12 @@ import psutil
 import pytest
 
 import cdrm_cosim
-from cdrm_cosim import cli, parallel_parts
+from cdrm_cosim import cli
+from cdrm_cosim.running import parallel_parts
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.parallel_parts import processes_for
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.parallel_parts import processes_for
+from cdrm_cosim.running.runner import run_experiment
 from waiting import DEADLINE_S, data_rows, wait_until
 
 ROOT = Path(__file__).resolve().parents[1]

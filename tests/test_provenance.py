@@ -18,10 +18,10 @@ import pytest
 
 from cdrm_cosim import cli
 from cdrm_cosim.commands.list_ import first_sentence, wrapped
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.results import strict_json, write_atomic, write_json_atomic
-from cdrm_cosim.runner import progress_bar, provenance, run_experiment, toolchain_revision
-from cdrm_cosim.stepping import CHUNK_NS
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.results import strict_json, write_atomic, write_json_atomic
+from cdrm_cosim.running.runner import progress_bar, provenance, run_experiment, toolchain_revision
+from cdrm_cosim.running.stepping import CHUNK_NS
 from plant_models.datafiles import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]

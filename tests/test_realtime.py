@@ -11,9 +11,9 @@ import pytest
 from cdrm_cosim import cli
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.python_block import BLOCK_TYPES, PythonBlock, register_block
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.pacing import Pacer
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.pacing import Pacer
+from cdrm_cosim.running.runner import run_experiment
 
 SLOW_S = 0.005  #: the slow block's cost on its slow ticks (five 1-ms ticks)
 SLOW_EVERY = 20

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import cdrm_cosim.report as R
+import cdrm_cosim.reporting.report as R
 from cdrm_cosim import api, cli
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from cdrm_cosim import cli
-from cdrm_cosim.experiment import load_experiment
+from cdrm_cosim.loading.experiment import load_experiment
 
 EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.toml"))
 RUNS = [(path, level) for path in EXPERIMENTS for level in (load_experiment(path).levels or (None,))]

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import fmpy
 
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.runner import column_names, run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.runner import column_names, run_experiment
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cdrm_cosim.experiment import load_experiment
-from cdrm_cosim.runner import run_experiment
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.running.runner import run_experiment
 
 EXPERIMENT = """
 connections = ["torque.q -> plant.motor_torque"]

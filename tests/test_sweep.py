@@ -18,7 +18,7 @@ import pandas as pd
 import pytest
 
 from cdrm_cosim import cli
-from cdrm_cosim.experiment import apply_overrides
+from cdrm_cosim.loading.experiment import apply_overrides
 from cdrm_cosim.sweeps.engine import run_sweep
 from cdrm_cosim.sweeps.spec import load_sweep, toml_value
 from plant_models.datafiles import ConfigError
@@ -268,7 +268,7 @@ def test_per_coordinate_errors_and_their_figures(tmp_path):
 def test_every_shipped_sweep_file_loads_with_members_that_validate(path):
     """Each shipped sweep's members are experiments that load (every varied key reaches a
     real value: a misspelt FMU start value or block parameter is an error here)."""
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     spec = load_sweep(path)
     members = spec.members()

@@ -57,9 +57,9 @@ def drive(timings: str, mode: str, *argv: str) -> None:
     import cdrm_cosim.blocks as blocks
 
     blocks.registered_block_types = _timed(record, "block_types", blocks.registered_block_types)
-    import cdrm_cosim.background as background
+    import cdrm_cosim.running.background as background
     import cdrm_cosim.commands.run as run_command
-    import cdrm_cosim.report as report_module  # the command imports it before its runs, too
+    import cdrm_cosim.reporting.report as report_module  # the command imports it before its runs, too
     from cdrm_cosim import cli
 
     record["imported"] = time.time()

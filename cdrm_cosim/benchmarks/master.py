@@ -33,7 +33,7 @@ from fmpy import extract, read_model_description
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.orchestrator.simulation import Simulation
-from cdrm_cosim.stepping import chunk_ends
+from cdrm_cosim.running.stepping import chunk_ends
 
 TICK_NS = 1_000_000
 REFERENCE_FMUS = ("VanDerPol", "BouncingBall")
@@ -248,7 +248,7 @@ def _foreign(paths: list[Path], args: argparse.Namespace, directory: Path) -> li
 
 
 def _loops(args: argparse.Namespace) -> list[dict]:
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     rows = []
     print(f"\nclosed loops: {args.loop_seconds:g} s each, stepping time per tick, best of {args.repeat}")

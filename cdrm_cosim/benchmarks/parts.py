@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.runner import TOOLCHAIN_ROOT
+from cdrm_cosim.running.runner import TOOLCHAIN_ROOT
 
 DEFAULT_EXPERIMENT = TOOLCHAIN_ROOT / "experiments" / "cdrm8_adaptive_vs_pid.toml"
 

@@ -70,7 +70,7 @@ class Block(ABC):
     #: (no copy per tick); true for blocks that only read ``self.inputs[name]`` in ``step``
     alias_inputs: bool = False
     #: groups of port names whose values share one unit, for a block that declares none
-    #: (:mod:`cdrm_cosim.signal_units`)
+    #: (:mod:`cdrm_cosim.loading.signal_units`)
     shared_unit_ports: tuple[tuple[str, ...], ...] = ()
 
     def __init__(self, name: str, period_ns: int):

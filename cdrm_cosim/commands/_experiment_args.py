@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.experiment import Experiment, load_experiment
+from cdrm_cosim.loading.experiment import Experiment, load_experiment
 
 #: the shipped experiments (``cdrm-cosim list experiments``), found by name: ``run cdrm8_payload``
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"

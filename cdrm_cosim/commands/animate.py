@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdrm_cosim.animation import DEFAULT_FPS, DEFAULT_MAX_DURATION, animate
+from cdrm_cosim.reporting.animation import DEFAULT_FPS, DEFAULT_MAX_DURATION, animate
 
 NAME = "animate"
 HELP = "animate a run's robot (GIF, or MP4 with ffmpeg)"

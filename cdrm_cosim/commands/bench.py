@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from cdrm_cosim.benchmarks import targets
-from cdrm_cosim.results import strict_json
+from cdrm_cosim.running.results import strict_json
 
 NAME = "bench"
 HELP = "benchmarks of the toolchain and of every robot family (printed, never pass/fail)"

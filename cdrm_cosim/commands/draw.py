@@ -15,7 +15,7 @@ import numpy as np
 
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import family_of, load_model
-from cdrm_cosim.results import write_atomic
+from cdrm_cosim.running.results import write_atomic
 from plant_models.robot_files import load_robot_file
 
 NAME = "draw"
@@ -72,7 +72,7 @@ def draw_figure(robot: str, pose: np.ndarray):
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
-    from cdrm_cosim.animation import TENSION_CMAP
+    from cdrm_cosim.reporting.animation import TENSION_CMAP
 
     robot_file = load_robot_file(robot)
     model = load_model(robot)

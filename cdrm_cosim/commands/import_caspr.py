@@ -10,7 +10,7 @@ import os
 import shlex
 from pathlib import Path
 
-from cdrm_cosim.caspr_import import import_caspr
+from cdrm_cosim.loading.caspr_import import import_caspr
 from cdrm_cosim.errors import UsageError
 from plant_models.datafiles import valid_name
 

@@ -23,8 +23,8 @@ from cdrm_cosim import __version__
 from cdrm_cosim.cable.protocol import CableRobot
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import load_model
-from cdrm_cosim.results import CsvStream, strict_json
-from cdrm_cosim.runner import robot_provenance
+from cdrm_cosim.running.results import CsvStream, strict_json
+from cdrm_cosim.running.runner import robot_provenance
 
 NAME = "inverse-dynamics"
 HELP = "tensions along the robot file's reference motion (CDRM: Wang et al. Fig. 9)"
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     if not (np.all(low == low[0]) and np.all(high == high[0])):
         metadata["t_min_per_cable_N"], metadata["t_max_per_cable_N"] = low.tolist(), high.tolist()
     (out_dir / "tensions.json").write_text(strict_json(metadata) + "\n")
-    from cdrm_cosim.figures import plot_inverse_dynamics
+    from cdrm_cosim.reporting.figures import plot_inverse_dynamics
 
     figure = plot_inverse_dynamics(out_dir)
     print(f"wrote {out_dir / 'tensions.csv'} ({n_samples} samples, tensions {min_tension:.2f}..{max_tension:.2f} N, "

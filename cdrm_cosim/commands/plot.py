@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdrm_cosim.figures import plot_run
-from cdrm_cosim.run_dir import load_run
+from cdrm_cosim.reporting.figures import plot_run
+from cdrm_cosim.reporting.run_dir import load_run
 
 NAME = "plot"
 HELP = "draw the figures of a run directory"

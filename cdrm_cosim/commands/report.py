@@ -8,9 +8,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from cdrm_cosim.collector import freeze_for_forks
-from cdrm_cosim.report import write_report
-from cdrm_cosim.run_dir import looks_like_run
+from cdrm_cosim.running.collector import freeze_for_forks
+from cdrm_cosim.reporting.report import write_report
+from cdrm_cosim.reporting.run_dir import looks_like_run
 
 NAME = "report"
 HELP = "Markdown report comparing the loops of run directories"

@@ -18,14 +18,14 @@ import io
 import sys
 from pathlib import Path
 
-from cdrm_cosim.background import Background
-from cdrm_cosim.collector import freeze_for_forks, paused
+from cdrm_cosim.running.background import Background
+from cdrm_cosim.running.collector import freeze_for_forks, paused
 from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.limits import resolve_limits
-from cdrm_cosim.parallel_parts import parse_jobs
-from cdrm_cosim.runner import check_columns, prepare_run_directory, remove_files, run_directory, run_experiment
-from cdrm_cosim.start_note import note_if_slow
+from cdrm_cosim.running.limits import resolve_limits
+from cdrm_cosim.running.parallel_parts import parse_jobs
+from cdrm_cosim.running.runner import check_columns, prepare_run_directory, remove_files, run_directory, run_experiment
+from cdrm_cosim.loading.start_note import note_if_slow
 
 NAME = "run"
 HELP = "run an experiment file"
@@ -92,8 +92,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def plot_run(out_dir: Path) -> list[Path]:
-    """A run's figures (:func:`cdrm_cosim.figures.plot_run`)."""
-    from cdrm_cosim.figures import plot_run as plot
+    """A run's figures (:func:`cdrm_cosim.reporting.figures.plot_run`)."""
+    from cdrm_cosim.reporting.figures import plot_run as plot
 
     return plot(out_dir)
 
@@ -125,7 +125,7 @@ def _run(args: argparse.Namespace, jobs: int | None, figures: Background) -> int
     report = None
     try:
         if args.report:
-            from cdrm_cosim.report import write_report
+            from cdrm_cosim.reporting.report import write_report
 
             report = write_report(run_dirs, args.report, parallel=True)
     except Exception:
@@ -141,7 +141,7 @@ def _plan(args: argparse.Namespace) -> list[tuple]:
     """Every experiment loaded and checked, its run directory checked and the files of a
     previous run there listed (to remove with --force): (experiment, run directory, files)."""
     if args.report or not args.no_figures:  # matplotlib and pandas (~0.6 s) only for a command that draws,
-        import cdrm_cosim.report  # noqa: F401 - and before the runs, not between them
+        import cdrm_cosim.reporting.report  # noqa: F401 - and before the runs, not between them
     experiments = load_from_arguments(args)
     several = len(experiments) > 1
     plan, seen = [], {}
@@ -157,7 +157,7 @@ def _plan(args: argparse.Namespace) -> list[tuple]:
         seen[key] = experiment.path
         plan.append((experiment, out_dir, prepare_run_directory(experiment, out_dir, not args.no_figures, args.force)))
     if args.report:
-        from cdrm_cosim.report import check_report_target
+        from cdrm_cosim.reporting.report import check_report_target
 
         check_report_target(args.report, "--report")
     return plan

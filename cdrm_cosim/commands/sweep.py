@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdrm_cosim.dask_cluster import check_cluster_arguments
+    from cdrm_cosim.running.dask_cluster import check_cluster_arguments
     from cdrm_cosim.sweeps.engine import DIVERGED, run_sweep
     from cdrm_cosim.sweeps.figures import plot_sweep
     from cdrm_cosim.sweeps.spec import default_out, load_sweep

@@ -7,8 +7,8 @@ from __future__ import annotations
 import argparse
 
 from cdrm_cosim.commands._experiment_args import add_experiment_arguments, load_from_arguments
-from cdrm_cosim.limits import resolve_limits
-from cdrm_cosim.runner import check_columns
+from cdrm_cosim.running.limits import resolve_limits
+from cdrm_cosim.running.runner import check_columns
 from plant_models.fmugen import read_only_cache
 
 NAME = "validate"

@@ -44,9 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cdrm_cosim.dask_cluster import check_cluster_arguments
+    from cdrm_cosim.running.dask_cluster import check_cluster_arguments
     from cdrm_cosim.family import load_model
-    from cdrm_cosim.runner import _Progress
+    from cdrm_cosim.running.runner import _Progress
     from cdrm_cosim.workspaces import analyse_robot, path_of_run
     from cdrm_cosim.workspaces import outputs
     from cdrm_cosim.workspaces.analysis import WrenchSet, evaluate

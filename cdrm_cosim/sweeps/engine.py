@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from cdrm_cosim.dask_cluster import check_cluster_arguments, dask_client
-from cdrm_cosim.results import strict_json
+from cdrm_cosim.running.dask_cluster import check_cluster_arguments, dask_client
+from cdrm_cosim.running.results import strict_json
 from cdrm_cosim.sweeps.spec import MAX_MEMBERS, Member, SweepSpec
 
 #: the columns of sweep.csv after the parameters and metrics
@@ -65,7 +65,7 @@ def member_metrics(run_dir: Path, metrics: tuple[str, ...]) -> tuple[dict[str, f
     """The report's metrics of a run directory, ``PLANT.metric`` per loop (the loop's tracked
     signal's block names it; empty if its experiment has no ``[report]``), as sweep.csv holds
     them (a float, or None when missing or not finite), and the names of those not finite."""
-    from cdrm_cosim.report import loop_metrics
+    from cdrm_cosim.reporting.report import loop_metrics
 
     metadata = json.loads((run_dir / "run.json").read_text())
     report = (metadata.get("resolved_experiment") or {}).get("report")
@@ -97,8 +97,8 @@ def run_member(experiment: str, overrides: tuple[str, ...], fidelity: str | None
     for the member's own failures: they come back as ``status`` and ``reason``."""
     from plant_models.datafiles import ConfigError
 
-    from cdrm_cosim.experiment import load_experiment
-    from cdrm_cosim.runner import run_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
+    from cdrm_cosim.running.runner import run_experiment
 
     start = time.perf_counter()
     try:
@@ -130,8 +130,8 @@ def _recorded(run_dir: Path, member: Member, metrics: tuple[str, ...]) -> Member
 def prepare(spec: SweepSpec, first: Member) -> None:
     """Build every FMU and compile every kernel once, before dispatch: the first member's
     experiment loaded and run for one base tick into a scratch directory."""
-    from cdrm_cosim.experiment import load_experiment
-    from cdrm_cosim.runner import run_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
+    from cdrm_cosim.running.runner import run_experiment
 
     overrides = list(first.overrides)
     probe = load_experiment(spec.experiment_path, overrides, spec.sweep.fidelity)
@@ -144,7 +144,7 @@ def prepare(spec: SweepSpec, first: Member) -> None:
 def _warm_up(experiment: str, overrides: tuple[str, ...], fidelity: str | None) -> None:
     """On every worker before dispatch: load the first member's experiment once, which imports
     the toolchain and loads every compiled kernel and FMU from the caches."""
-    from cdrm_cosim.experiment import load_experiment
+    from cdrm_cosim.loading.experiment import load_experiment
 
     load_experiment(experiment, list(overrides), fidelity)
 

@@ -9,8 +9,8 @@ from cdrm_cosim.sweeps.engine import SweepOutcome
 
 
 def pretty_unit(unit: str) -> str:
-    """:func:`cdrm_cosim.figures.pretty_unit` (imported when drawing: matplotlib with it)."""
-    from cdrm_cosim.figures import pretty_unit as pretty
+    """:func:`cdrm_cosim.reporting.figures.pretty_unit` (imported when drawing: matplotlib with it)."""
+    from cdrm_cosim.reporting.figures import pretty_unit as pretty
 
     return pretty(unit)
 
@@ -156,8 +156,8 @@ def _grid_figures(metric: str, axes: list[tuple[str, str, list[float]]], done: l
 
 
 def _axes(width: float, height: float):
-    """A figure outside pyplot (:func:`cdrm_cosim.figures.new_figure`) and its one axes."""
-    from cdrm_cosim.figures import new_figure
+    """A figure outside pyplot (:func:`cdrm_cosim.reporting.figures.new_figure`) and its one axes."""
+    from cdrm_cosim.reporting.figures import new_figure
 
     fig = new_figure(width, height)
     return fig, fig.add_subplot()
@@ -179,9 +179,9 @@ def grid_cells(x_values: list[float], y_values: list[float], metric_values: list
 
 
 def _finish(fig, ax, title: str, path: Path, legend: bool = True) -> Path:
-    """Legend, title, layout; saved to ``path`` (written whole, :func:`cdrm_cosim.figures.save`)
+    """Legend, title, layout; saved to ``path`` (written whole, :func:`cdrm_cosim.reporting.figures.save`)
     and closed."""
-    from cdrm_cosim.figures import save
+    from cdrm_cosim.reporting.figures import save
 
     if legend and ax.get_legend_handles_labels()[0]:  # a loop without values draws nothing to name
         ax.legend(fontsize=8)

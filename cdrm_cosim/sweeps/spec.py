@@ -44,7 +44,7 @@ from plant_models.datafiles import ConfigError, checked, from_table, non_negativ
 
 #: the distributions of ``[random]`` and their parameters
 DISTRIBUTIONS = {"normal": ("mean", "sd"), "uniform": ("low", "high"), "lognormal": ("mu", "sigma")}
-#: the report's per-loop metrics a sweep can collect (``cdrm_cosim.report.LoopMetrics`` fields)
+#: the report's per-loop metrics a sweep can collect (``cdrm_cosim.reporting.report.LoopMetrics`` fields)
 METRICS = ("rms_error", "max_error", "min_tension", "time_below_t_min", "infeasible_steps", "real_time_factor",
            "steady_rms_error", "max_tilt_deg", "converged_at", "rms_per_coordinate")
 #: the most members a sweep may have unless the caller allows more (``--max-members``)
@@ -158,7 +158,7 @@ def toml_value(value: Any) -> str:
 def default_out(spec: "SweepSpec") -> Path:
     """A sweep's output folder when none is given: ``runs/sweeps/<sweep name>`` (beside a
     run's ``runs/<experiment name>``, never inside the source tree's ``sweeps/``)."""
-    from cdrm_cosim.results import inside
+    from cdrm_cosim.running.results import inside
 
     return inside(Path("runs") / "sweeps", spec.sweep.name, "sweep name")
 

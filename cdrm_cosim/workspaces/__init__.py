@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from cdrm_cosim.cable.bounds import reported
-from cdrm_cosim.dask_cluster import check_cluster_arguments
+from cdrm_cosim.running.dask_cluster import check_cluster_arguments
 from cdrm_cosim.errors import bad_argument
 from cdrm_cosim.workspaces.analysis import CLEARANCE, CRITERIA, WrenchSet, criteria_of
 from cdrm_cosim.workspaces.poses import PoseGrid

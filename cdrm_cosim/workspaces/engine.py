@@ -44,7 +44,7 @@ def analyse(robot: str, poses: np.ndarray, criteria: tuple[str, ...], wrench_set
     else:
         from distributed import as_completed
 
-        from cdrm_cosim.dask_cluster import dask_client
+        from cdrm_cosim.running.dask_cluster import dask_client
 
         client, cluster = dask_client(workers, scheduler)
         try:

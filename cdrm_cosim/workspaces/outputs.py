@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from cdrm_cosim.results import strict_json
+from cdrm_cosim.running.results import strict_json
 from cdrm_cosim.workspaces.analysis import COLUMNS
 
 #: each criterion's verdict column and the margin shown as colour
@@ -31,7 +31,7 @@ def units(robot, table: pd.DataFrame) -> dict[str, str]:
 def summary(robot, table: pd.DataFrame, grid, settings: dict, dispatch: dict, argv: list[str] | None) -> dict:
     """workspace.json: per criterion the poses passing, and for a grid the grid points passing
     at every orientation, their volume (cell × count), fraction and bounding box."""
-    from cdrm_cosim.runner import robot_provenance
+    from cdrm_cosim.running.runner import robot_provenance
 
     criteria = {}
     for criterion, (verdict, margin) in VERDICTS.items():
@@ -70,7 +70,7 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cdrm_cosim.figures import pretty_name, pretty_units
+    from cdrm_cosim.reporting.figures import pretty_name, pretty_units
 
     column_units = units(robot, table)
     label = lambda name: f"{pretty_name(name)} [{pretty_units(column_units[name])}]"  # noqa: E731

@@ -59,7 +59,7 @@ def path_margin(table: pd.DataFrame, metadata: dict, signal: str) -> PathMargin 
     of a robot with fewer cables than wrench rows (it has no capacity margin: a suspended
     point mass such as stadium_camera4)."""
     from cdrm_cosim.family import load_model
-    from cdrm_cosim.figures import pretty_units
+    from cdrm_cosim.reporting.figures import pretty_units
 
     robot_name = plant_robot(metadata, signal)
     if robot_name is None:

@@ -64,7 +64,7 @@ class PID(PythonBlock):
 
     _element_names = ("kp", "ki", "kd", "lower", "upper", "derivative_filter")
     feedthrough = True
-    #: the set point and the measurement are in one unit (:mod:`cdrm_cosim.signal_units`)
+    #: the set point and the measurement are in one unit (:mod:`cdrm_cosim.loading.signal_units`)
     shared_unit_ports = (("reference", "measurement"),)
 
     def declare_ports(self):

@@ -31,7 +31,7 @@ def draw(robot: CdprRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
         ax.plot(*points[:, :dims].T, "o", color=style.get("color", "0.45"), alpha=style.get("alpha", 0.5),
                 label="reference")
         return ax
-    from cdrm_cosim.animation import tension_colours
+    from cdrm_cosim.reporting.animation import tension_colours
 
     colours = tension_colours(tensions, robot.n_cables, style)
     ax.plot(*robot.exits[:, :dims].T, "s", color="0.2", markersize=4, label="exits")

@@ -20,7 +20,7 @@ def draw(robot: CdrmRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
     links 1..k−1 to its anchor on link k's proximal disc.
 
     ``tensions`` (N, one per cable) colour the cables by ``style``'s ``cmap`` and ``norm``
-    (see :func:`cdrm_cosim.animation.tension_colours`); ``style={"ghost": True}`` draws only
+    (see :func:`cdrm_cosim.reporting.animation.tension_colours`); ``style={"ghost": True}`` draws only
     the links and joints, faint (a reference pose beside the robot), leaving the title and
     the limits alone."""
     import matplotlib.pyplot as plt
@@ -38,7 +38,7 @@ def draw(robot: CdrmRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
         ax.plot(*centres.T, color=colour, alpha=alpha, linewidth=2.5, linestyle="--", label="reference")
         ax.scatter(*centres[:-1].T, color=colour, alpha=alpha, s=12)
         return ax
-    from cdrm_cosim.animation import tension_colours
+    from cdrm_cosim.reporting.animation import tension_colours
 
     colours = tension_colours(tensions, robot.n_cables, style)
     ax.plot(*centres.T, color="0.2", linewidth=3, label="links")

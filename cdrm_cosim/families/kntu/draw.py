@@ -13,7 +13,7 @@ def draw(robot: KntuRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
     given) and return the axes.
 
     ``tensions`` (N, one per cable) colour the cables by ``style``'s ``cmap`` and ``norm``
-    (see :func:`cdrm_cosim.animation.tension_colours`); ``style={"ghost": True}`` draws only
+    (see :func:`cdrm_cosim.reporting.animation.tension_colours`); ``style={"ghost": True}`` draws only
     the end-effector's outline and centre, faint (a reference pose beside the robot)."""
     import matplotlib.pyplot as plt
 
@@ -30,7 +30,7 @@ def draw(robot: KntuRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
                 label="reference")
         ax.plot(*pose[:2], "+", color=colour, alpha=alpha, zorder=5)
         return ax
-    from cdrm_cosim.animation import tension_colours
+    from cdrm_cosim.reporting.animation import tension_colours
 
     colours = tension_colours(tensions, robot.n_cables, style)
     frame = winches[[0, 1, 3, 2, 0]]

@@ -13,7 +13,7 @@ def draw(robot: LcdrRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
     not given, or replaced by one at the same place if a 2-D axes is given) and return it.
 
     ``tensions`` (N, one per cable) colour the cables by ``style``'s ``cmap`` and ``norm``
-    (see :func:`cdrm_cosim.animation.tension_colours`); ``style={"ghost": True}`` draws only
+    (see :func:`cdrm_cosim.reporting.animation.tension_colours`); ``style={"ghost": True}`` draws only
     the platform's outline, faint (a reference position beside the robot)."""
     import matplotlib.pyplot as plt
 
@@ -31,7 +31,7 @@ def draw(robot: LcdrRobot, pose: np.ndarray, ax=None, tensions=None, style=None)
         ax.plot(*np.vstack((outline, outline[:1])).T, color=style.get("color", "0.45"), alpha=style.get("alpha", 0.5),
                 linewidth=1.5, linestyle="--", label="reference")
         return ax
-    from cdrm_cosim.animation import tension_colours
+    from cdrm_cosim.reporting.animation import tension_colours
 
     colours = tension_colours(tensions, robot.n_cables, style)
     for name, rows, colour in (("upper base", [0, 2, 4, 0], "0.5"), ("lower base", [6, 7, 8, 6], "0.7")):

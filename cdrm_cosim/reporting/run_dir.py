@@ -233,11 +233,11 @@ def check_run_json(metadata: dict, path: Path) -> None:
 
 def _report_table(report: dict, path: Path) -> dict:
     """The ``[report]`` table of ``resolved_experiment`` checked as the experiment file's is
-    (:class:`cdrm_cosim.experiment.ReportSection`): keys this version does not know are
+    (:class:`cdrm_cosim.loading.experiment.ReportSection`): keys this version does not know are
     ignored (a run written by another version), every other problem is one line."""
     from dataclasses import fields
 
-    from cdrm_cosim.experiment import ReportLoop, ReportSection
+    from cdrm_cosim.loading.experiment import ReportLoop, ReportSection
     from plant_models.datafiles import ConfigError, from_table
 
     where = "resolved_experiment.report"

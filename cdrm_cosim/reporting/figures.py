@@ -2,7 +2,7 @@
 elements), units on every axis. Each PNG is ``RUN_DIR/<block>.png``, refused (one-line error)
 when a block name would put it outside the run directory.
 
-Also the drawing toolkit the report (:mod:`cdrm_cosim.report`) and ``cdrm-cosim
+Also the drawing toolkit the report (:mod:`cdrm_cosim.reporting.report`) and ``cdrm-cosim
 inverse-dynamics`` share:
 
 - **Element names.** A column ``block.port[i]`` is named after the robot model nearest the
@@ -12,7 +12,7 @@ inverse-dynamics`` share:
   θ̂. Cables named ``cable{k}_{j}`` (the CDRM's cables of joint k) are grouped per joint k; θ̂
   is grouped per parameter kind (mass, first moments, inertia, friction), coloured per body.
 - **Units.** From run.json's ``units`` (which give a generic block, a reference or a PID, the
-  unit of what it feeds: :mod:`cdrm_cosim.signal_units`) and, for a ``cdrm_adaptive`` block's
+  unit of what it feeds: :mod:`cdrm_cosim.loading.signal_units`) and, for a ``cdrm_adaptive`` block's
   θ̂, its parameters' units. An axis whose unit is not known says ``[–]``.
 - **Names.** A unit is written as a reader writes it (run.json's ``N.m``, ``kg.m2`` as N·m,
   kg·m²: :func:`pretty_unit`), a coordinate with its Greek letter (``phi_G`` as φ_G), a motor's
@@ -44,7 +44,7 @@ from matplotlib.figure import Figure  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from cdrm_cosim.results import inside, write_atomic  # noqa: E402
+from cdrm_cosim.running.results import inside, write_atomic  # noqa: E402
 
 #: lines of one panel drawn with one legend entry each at most; beyond, a legend per group
 MAX_LEGEND_ENTRIES = 16
@@ -71,7 +71,7 @@ def new_figure(width: float, height: float) -> Figure:
 def save(fig, path: Path) -> None:
     """``fig`` as a PNG at :data:`DPI`, compressed fast (zlib level 1: the same pixels as the
     default level 6; the block figures of a flagship run 8 % larger in all, 5-10 % less drawing
-    time). Encoded in memory, then written by :func:`~cdrm_cosim.results.write_atomic`: a
+    time). Encoded in memory, then written by :func:`~cdrm_cosim.running.results.write_atomic`: a
     drawing process killed midway (Ctrl-C) leaves no partial PNG under ``path``."""
     encoded = io.BytesIO()
     fig.savefig(encoded, format="png", dpi=DPI, metadata=PNG_METADATA, pil_kwargs={"compress_level": 1})
@@ -486,19 +486,19 @@ def estimate_symbol(port: str, name: str) -> str:
 
 def plot_run(run_dir: Path, table: pd.DataFrame | None = None, metadata: dict | None = None) -> list[Path]:
     """Draw ``RUN_DIR/<block>.png`` for every recorded block (``table`` and ``metadata``:
-    results.csv and run.json when already loaded; else read by :func:`cdrm_cosim.run_dir.load_run`,
+    results.csv and run.json when already loaded; else read by :func:`cdrm_cosim.reporting.run_dir.load_run`,
     a damaged run directory being a one-line :class:`~cdrm_cosim.errors.RunDirectoryError`).
     A run that did not finish (run.json still ``running``) says so in every title."""
     run_dir = Path(run_dir)
     if table is None or metadata is None:
-        from cdrm_cosim.run_dir import load_run
+        from cdrm_cosim.reporting.run_dir import load_run
 
         loaded = load_run(run_dir)
         table = loaded.table if table is None else table
         metadata = loaded.metadata if metadata is None else metadata
     unfinished = ""
     if metadata.get("status") == "running":
-        from cdrm_cosim.run_dir import unfinished_text
+        from cdrm_cosim.reporting.run_dir import unfinished_text
 
         unfinished = f" ({unfinished_text(metadata, len(table))})"
     units = Units(metadata)

@@ -1,6 +1,6 @@
 """Stepping the independent parts of an experiment and merging their rows: the pieces that
 the serial run (:class:`SerialParts`, every part in this process) and the parallel run
-(:mod:`cdrm_cosim.parallel_parts`, parts in forked processes) share, so both step, record,
+(:mod:`cdrm_cosim.running.parallel_parts`, parts in forked processes) share, so both step, record,
 check and write the rows of results.csv with the same code.
 
 A part is stepped in turns of ``CHUNK_NS`` of simulated time; after each turn the new rows
@@ -19,9 +19,9 @@ import numpy as np
 
 from cdrm_cosim.blocks.fmu_block import FmuError
 from cdrm_cosim.errors import StopRequested
-from cdrm_cosim.experiment import ExperimentPart, Recorded
-from cdrm_cosim.limits import SignalCheck, Violation
-from cdrm_cosim.results import CsvStream
+from cdrm_cosim.loading.experiment import ExperimentPart, Recorded
+from cdrm_cosim.running.limits import SignalCheck, Violation
+from cdrm_cosim.running.results import CsvStream
 
 #: simulated time each part advances before the next one takes its turn (ns): long enough that
 #: a turn's fixed cost (a few numpy calls, the rows' checks) is small against its ticks
@@ -115,7 +115,7 @@ class PartRecorder:
     """Observer of one part: at each of its ticks t it records its signals into the rows on
     the grid in [t, t + its tick) (its values are held between its ticks, as the published
     values of a slower block are). ``signals``: the part's own recorded signals and those of
-    the sources copied into it (see :func:`cdrm_cosim.runner.part_signals`)."""
+    the sources copied into it (see :func:`cdrm_cosim.running.runner.part_signals`)."""
 
     def __init__(self, rows: ResultRows, part: ExperimentPart, columns: dict[Recorded, int],
                  signals: list[Recorded] | None = None):
@@ -322,7 +322,7 @@ def start_part(run: PartRun, rows: ResultRows, columns: dict[Recorded, int], end
 
 class SerialParts:
     """Every part stepped in this process, one after the other in each turn. The same
-    methods as :class:`cdrm_cosim.parallel_parts.ParallelParts`: ``first_tick``,
+    methods as :class:`cdrm_cosim.running.parallel_parts.ParallelParts`: ``first_tick``,
     ``advance``, ``interrupted``, ``close``."""
 
     def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[Recorded, int], end_ns: int,

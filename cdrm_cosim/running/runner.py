@@ -5,13 +5,13 @@ its files).
 ``results.csv``: ``time`` (s) first, then one column per recorded signal element
 (``block.port`` or ``block.port[i]``); ``run.json`` lists the columns, with their units. The
 experiment's independent parts (:mod:`cdrm_cosim.orchestrator.parts`) are stepped in turns of
-``CHUNK_NS`` of simulated time (:mod:`cdrm_cosim.stepping`), in this process or, with
-``jobs``, in parallel processes (:mod:`cdrm_cosim.parallel_parts`: the same files), and a
+``CHUNK_NS`` of simulated time (:mod:`cdrm_cosim.running.stepping`), in this process or, with
+``jobs``, in parallel processes (:mod:`cdrm_cosim.running.parallel_parts`: the same files), and a
 row is written, and flushed, once every part still running has passed it: a failed or interrupted run keeps all rows up to its last completed
 tick; a part that fails leaves its columns empty (``nan``) from then on while the others
 run to the end (a source copied into several parts is recorded by each copy, so its columns
 go on while any of them runs). Every block of rows is checked before it is written
-(:mod:`cdrm_cosim.limits`): a non-finite value or one outside ``[limits]`` fails its part.
+(:mod:`cdrm_cosim.running.limits`): a non-finite value or one outside ``[limits]`` fails its part.
 ``run.json`` is written with status ``running`` before the first row and rewritten at the
 end with the status, reason and real-time factor of the run and of each part.
 """
@@ -35,13 +35,13 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from cdrm_cosim.experiment import Experiment, ExperimentPart, Recorded
-from cdrm_cosim.limits import SignalCheck, resolve_limits
-from cdrm_cosim.parallel_parts import ParallelParts, processes_for
-from cdrm_cosim.results import CsvStream, OutputError, check_directory, inside, write_json_atomic
-from cdrm_cosim.signal_units import SignalUnits
-from cdrm_cosim.pacing import Pacer
-from cdrm_cosim.stepping import CHUNK_NS, PartRun, ResultRows, SerialParts, check_parts, chunk_ends, written_until
+from cdrm_cosim.loading.experiment import Experiment, ExperimentPart, Recorded
+from cdrm_cosim.running.limits import SignalCheck, resolve_limits
+from cdrm_cosim.running.parallel_parts import ParallelParts, processes_for
+from cdrm_cosim.running.results import CsvStream, OutputError, check_directory, inside, write_json_atomic
+from cdrm_cosim.loading.signal_units import SignalUnits
+from cdrm_cosim.running.pacing import Pacer
+from cdrm_cosim.running.stepping import CHUNK_NS, PartRun, ResultRows, SerialParts, check_parts, chunk_ends, written_until
 from plant_models.cable.closure import robot_warnings
 from plant_models.datafiles import MAX_DEPTH, ConfigError
 from plant_models.fmugen.build import compiler_identity
@@ -51,7 +51,7 @@ from plant_models.robot_files import robot_path
 
 
 def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dict[Recorded, int]]:
-    """CSV header, the unit of each column (declared or inferred, :mod:`cdrm_cosim.signal_units`)
+    """CSV header, the unit of each column (declared or inferred, :mod:`cdrm_cosim.loading.signal_units`)
     and the first column of each recorded signal."""
     header, units, first = ["time"], {"time": "s"}, {}
     signal_units = SignalUnits(experiment)
@@ -380,7 +380,7 @@ class _StopRequest:
 class _Bar(tqdm):
     """tqdm without its monitor thread (it only tunes the redraw rate of bars updated rarely;
     ours moves every chunk): a thread left running would keep the next experiment's parts
-    from forking (:func:`~cdrm_cosim.parallel_parts.processes_for`)."""
+    from forking (:func:`~cdrm_cosim.running.parallel_parts.processes_for`)."""
 
     monitor_interval = 0
 
@@ -440,10 +440,10 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
     ``argv``: the command line that asked for the run (run.json's ``command``; None, written
     as null, from the Python API). ``jobs``: at most this many processes step the parts in
     parallel (None: auto; 1: all in this process, serially), see
-    :func:`~cdrm_cosim.parallel_parts.processes_for`; the files are the same either way.
+    :func:`~cdrm_cosim.running.parallel_parts.processes_for`; the files are the same either way.
 
     Raises ConfigError (bad ``[limits]``, clashing column names) before anything is written,
-    and :class:`~cdrm_cosim.results.OutputError` when the run directory cannot be written (a
+    and :class:`~cdrm_cosim.running.results.OutputError` when the run directory cannot be written (a
     failure midway is recorded in run.json first, when it still can be)."""
     out_dir = Path(out_dir)
     limits = resolve_limits(experiment)

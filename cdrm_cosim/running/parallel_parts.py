@@ -4,9 +4,9 @@ After the experiment is loaded, this process forks one child per group of parts 
 groups, parts dealt out in turn); the children inherit the imported modules and compiled
 kernels, and each sets up its own blocks (its own FMU instances: nothing set up before the
 fork is used by two processes). A child steps its parts exactly as the serial run does
-(:mod:`cdrm_cosim.stepping`) and, after a turn of ``CHUNK_NS`` (at most every ``REPORT_S``),
+(:mod:`cdrm_cosim.running.stepping`) and, after a turn of ``CHUNK_NS`` (at most every ``REPORT_S``),
 sends a report over its pipe: each part's progress and the rows it recorded (its columns
-only). This process merges the reports into the same :class:`~cdrm_cosim.stepping.ResultRows`
+only). This process merges the reports into the same :class:`~cdrm_cosim.running.stepping.ResultRows`
 and, turn by turn once every running part has passed it, checks and writes the rows with
 the serial code, so results.csv is byte for byte the serial one.
 
@@ -34,8 +34,8 @@ from typing import Callable
 import numpy as np
 
 from cdrm_cosim.errors import bad_argument
-from cdrm_cosim.experiment import Recorded
-from cdrm_cosim.stepping import (PartProgress, PartRecorder, PartRun, ResultRows, advance_part, chunk_ends,
+from cdrm_cosim.loading.experiment import Recorded
+from cdrm_cosim.running.stepping import (PartProgress, PartRecorder, PartRun, ResultRows, advance_part, chunk_ends,
                                  start_part)
 
 #: the parent's message to a child: stop between your ticks (an int instead: end that part)
@@ -161,7 +161,7 @@ class _Control:
 
 class ParallelParts:
     """The parts stepped in ``processes`` forked children; the same methods as
-    :class:`cdrm_cosim.stepping.SerialParts`. ``between_ticks(t_ns)`` raises
+    :class:`cdrm_cosim.running.stepping.SerialParts`. ``between_ticks(t_ns)`` raises
     KeyboardInterrupt once the run is to stop; it is called while waiting for reports."""
 
     def __init__(self, runs: list[PartRun], rows: ResultRows, columns: dict[Recorded, int], end_ns: int,

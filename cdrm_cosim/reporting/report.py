@@ -1,6 +1,6 @@
 """Markdown reports comparing controlled loops across run directories.
 
-Each run's experiment declares a ``[report]`` table (see :class:`cdrm_cosim.experiment.
+Each run's experiment declares a ``[report]`` table (see :class:`cdrm_cosim.loading.experiment.
 ReportSection`): the reference signal and, per loop, the joint, tension, motor-torque,
 parameter-estimate and infeasible-count signals. The report draws, per run: the tracking
 errors per coordinate, their norm on a log scale, the tracked coordinates against the
@@ -9,7 +9,7 @@ named by the robot model's ``dof_names``), the cable tensions per joint's cables
 t_min line (a bound far off every tension named in the legend, not scaled to), θ̂ per
 parameter kind (or a row per estimate), the motor torques by motor with ±motor_torque_max
 (loops side by side, y shared along a row), and the robot at five times of the run (the pose strip of
-:func:`cdrm_cosim.animation.pose_strip`). It tabulates RMS / max error after the transient,
+:func:`cdrm_cosim.reporting.animation.pose_strip`). It tabulates RMS / max error after the transient,
 θ̂'s convergence time by the norm and by every estimate, the minimum tension and the time any
 cable spends below t_min from each loop's own tension metrics' start (its θ̂'s norm time,
 or ``converged``; a loop without θ̂ from the start), infeasible steps and each loop's real-time factor.
@@ -34,11 +34,11 @@ import numpy as np
 from matplotlib.lines import Line2D
 import pandas as pd
 
-from cdrm_cosim import figures as F
-from cdrm_cosim.animation import pose_strip
+from cdrm_cosim.reporting import figures as F
+from cdrm_cosim.reporting.animation import pose_strip
 from cdrm_cosim.errors import UsageError
-from cdrm_cosim.results import check_file_target, inside, strict_json, write_atomic
-from cdrm_cosim.run_dir import RunDirectory, load_run, read_run_json
+from cdrm_cosim.running.results import check_file_target, inside, strict_json, write_atomic
+from cdrm_cosim.reporting.run_dir import RunDirectory, load_run, read_run_json
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ _LOADED: dict[Path, tuple[tuple[int, int], RunDirectory]] = {}
 
 
 def _loaded_run(run_dir: Path) -> RunDirectory:
-    """The run directory read and checked (:func:`cdrm_cosim.run_dir.load_run`, once per file
+    """The run directory read and checked (:func:`cdrm_cosim.reporting.run_dir.load_run`, once per file
     version: the report reuses what its checks loaded), its [report] table checked too."""
     key = Path(os.path.abspath(run_dir))
     try:
@@ -274,7 +274,7 @@ class _Run:
         self.time = table["time"].to_numpy()
         self.units = F.Units(metadata)
         self._models: dict[str, object] = {}
-        self.notes: list[str] = []  # what the run directory lacks or what was left out (cdrm_cosim.run_dir)
+        self.notes: list[str] = []  # what the run directory lacks or what was left out (cdrm_cosim.reporting.run_dir)
 
     def model(self, signal: str):
         block = _plant_of(signal)
@@ -799,9 +799,9 @@ def _figures_of_run(run: _Run, name: str, figure_dir: Path, out: Path, metrics: 
 def write_report(run_dirs: list[Path], out: Path, parallel: bool = False, notes: list[str] | None = None) -> Path:
     """Write the Markdown report ``out`` (figures beside it) for the given run directories;
     ``parallel``: each run's figures drawn in a process of its own, all at once (forked, see
-    :mod:`cdrm_cosim.background`; the same files). Everything is read and checked first; a
+    :mod:`cdrm_cosim.running.background`; the same files). Everything is read and checked first; a
     report that fails while drawing leaves neither its new figures nor a figure folder it
-    created. A damaged or unfinished run that can still be reported (:mod:`cdrm_cosim.run_dir`)
+    created. A damaged or unfinished run that can still be reported (:mod:`cdrm_cosim.reporting.run_dir`)
     gets its notes in its section, and appended to ``notes``."""
     out = Path(out)
     run_dirs = [Path(d) for d in run_dirs]
@@ -878,7 +878,7 @@ def _draw_runs(loaded, figure_dir: Path, out: Path, written: list[Path], paralle
     if not parallel or len(loaded) < 2:
         return [_figures_of_run(run, _run_name(run_dir), figure_dir, out, metrics, written)
                 for run_dir, run, metrics, _agreement in loaded]
-    from cdrm_cosim.background import Background
+    from cdrm_cosim.running.background import Background
 
     with Background() as jobs:
         for run_dir, run, metrics, _agreement in loaded:

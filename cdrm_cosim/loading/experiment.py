@@ -42,7 +42,7 @@ from cdrm_cosim.orchestrator.coupling import COUPLINGS
 from cdrm_cosim.orchestrator.parts import independent_parts
 from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tick, seconds_to_ns
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
-from cdrm_cosim.plant_groups import (PlantGroup, PlantSection, build_plant, fmu_variable_refusal, period_s,
+from cdrm_cosim.loading.plant_groups import (PlantGroup, PlantSection, build_plant, fmu_variable_refusal, period_s,
                                      time_s)
 from plant_models.catalog import ensure_plant_fmu, plant_names
 from plant_models.datafiles import (ConfigError, at_most, checked, deep_merge, from_table, non_negative, positive,

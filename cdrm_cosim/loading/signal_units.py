@@ -14,7 +14,7 @@ found stays ``""``.
 from __future__ import annotations
 
 from cdrm_cosim.blocks.base import Block, Port
-from cdrm_cosim.experiment import Experiment
+from cdrm_cosim.loading.experiment import Experiment
 
 #: how far a unit is followed through unitless ports before giving up
 _MAX_HOPS = 20

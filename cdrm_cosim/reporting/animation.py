@@ -45,8 +45,8 @@ import numpy as np
 
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.family import family_of, load_model
-from cdrm_cosim.results import check_file_target, write_atomic
-from cdrm_cosim.run_dir import load_run, read_run_json
+from cdrm_cosim.running.results import check_file_target, write_atomic
+from cdrm_cosim.reporting.run_dir import load_run, read_run_json
 from plant_models.robot_files import load_robot_file
 
 #: frames per second of an animation unless told
@@ -140,7 +140,7 @@ def _signals_of(metadata: dict, plant: str) -> list[dict]:
 
 
 def _read_run(run_dir: Path) -> dict:
-    """run.json, checked (:func:`cdrm_cosim.run_dir.read_run_json`: a damaged one is one line)."""
+    """run.json, checked (:func:`cdrm_cosim.reporting.run_dir.read_run_json`: a damaged one is one line)."""
     return read_run_json(run_dir)
 
 
