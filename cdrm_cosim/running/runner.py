@@ -433,6 +433,27 @@ def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
 
 
+@dataclass
+class _Columns:
+    """results.csv's layout: its header, every column's unit, the first column of each
+    recorded signal, and the ``[limits]`` they are checked against."""
+
+    header: list[str]
+    units: dict[str, str]
+    first: dict[Recorded, int]
+    limits: dict[tuple[str, str], tuple[float, float]]
+
+
+@dataclass
+class _Stepped:
+    """How stepping ended: the run's status and reason so far, a write error, the rows."""
+
+    status: str = "complete"
+    reason: str | None = None
+    write_error: OSError | None = None
+    rows: ResultRows | None = None
+
+
 def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = True,
                    argv: list[str] | None = None, jobs: int | None = 1, realtime: float | None = None) -> RunOutcome:
     """Run every part of the experiment in turns of ``CHUNK_NS`` simulated time (the first
@@ -446,33 +467,62 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
     and :class:`~cdrm_cosim.running.results.OutputError` when the run directory cannot be written (a
     failure midway is recorded in run.json first, when it still can be)."""
     out_dir = Path(out_dir)
+    columns = results_layout(experiment)
+    runs = part_runs(experiment, columns)
+    processes = processes_for(1 if realtime else jobs, len(runs))
+    pacer = Pacer(realtime, experiment.tick_ns, experiment.duration_ns) if realtime else None
+    base = starting_metadata(experiment, columns, runs, processes, argv)
+    stop = _StopRequest()  # from here on Ctrl-C / SIGTERM end the run with its files written
+    start = time.perf_counter()
+    try:
+        stepped = step_and_record(experiment, out_dir, base, columns, runs, processes, pacer, stop, show_progress)
+    finally:
+        stop.restore()
+    wall = time.perf_counter() - start
+    status, reason = run_status(runs, stepped.status, stepped.reason)
+    metadata = final_metadata(experiment, base, columns, runs, stepped.rows, status, reason, wall, pacer)
+    reason = _write_final_metadata(out_dir, metadata, stepped.write_error, reason)
+    # a run interrupted through a part whose process alone was sent SIGTERM ends as SIGTERM would
+    signal_number = stop.requested or (signal.SIGTERM if any(r.status == "interrupted" for r in runs) else signal.SIGINT)
+    return RunOutcome(status, reason, out_dir, stepped.rows.rows if stepped.rows is not None else 0, signal_number)
+
+
+def results_layout(experiment: Experiment) -> _Columns:
+    """The experiment's results.csv layout and limits (ConfigErrors before anything is written)."""
     limits = resolve_limits(experiment)
     header = check_columns(experiment)
-    _header, units, columns = column_names(experiment)
-    end_ns, record_ns = experiment.duration_ns, experiment.record_ns
+    _header, units, first = column_names(experiment)
+    return _Columns(header, units, first, limits)
+
+
+def part_runs(experiment: Experiment, columns: _Columns) -> list[PartRun]:
+    """One :class:`PartRun` per independent part: the columns it fills and their checks."""
     runs = []
     for part in experiment.parts:
-        signals = part_signals(experiment, part)
-        layout = [(columns[s], experiment.block(s[0]).output_port(s[1]), s) for s in signals]
-        run = PartRun(part, end_ns, columns=[(first, port.size, s) for first, port, s in layout])
+        layout = [(columns.first[s], experiment.block(s.block).output_port(s.port), s)
+                  for s in part_signals(experiment, part)]
+        run = PartRun(part, experiment.duration_ns, columns=[(first, port.size, s) for first, port, s in layout])
         run.check = SignalCheck([(first, port.size, s.label, s.name, element_names(s.name, port.size))
                                  for first, port, s in layout],
-                                header, limits, experiment.spec.experiment.allow_non_finite)
+                                columns.header, columns.limits, experiment.spec.experiment.allow_non_finite)
         runs.append(run)
-    processes = processes_for(1 if realtime else jobs, len(runs))
-    pacer = Pacer(realtime, experiment.tick_ns, end_ns) if realtime else None
+    return runs
+
+
+def starting_metadata(experiment: Experiment, columns: _Columns, runs: list[PartRun], processes: int,
+                      argv: list[str] | None) -> dict:
+    """run.json as the run starts (status ``running``)."""
     shared = {recorded.signal: [r.part.name for r in runs if any(s == recorded for _f, _n, s in r.columns)]
               for recorded in experiment.signals}
-    started_at = _now()
     base = {
         "experiment": experiment.spec.experiment.name,
         "experiment_file": str(experiment.path),
         "experiment_sha256": experiment.content_hash,
         "status": "running",
         "reason": None,
-        "started_at": started_at,
+        "started_at": _now(),
         "finished_at": None,
-        "duration_s": end_ns / 1e9,
+        "duration_s": experiment.duration_ns / 1e9,
         "base_tick_s": experiment.tick_ns / 1e9,
         # the plant fidelity level the run used (None when its plants are at different
         # levels), each plant's, and the levels the experiment declares
@@ -481,9 +531,9 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         "fidelity_levels": list(experiment.levels),
         "coupling": experiment.spec.experiment.coupling,
         "seed": experiment.spec.experiment.seed,
-        "columns": header,
+        "columns": columns.header,
         "signals": signal_layout(experiment),
-        "limits": {f"{b}.{p}": list(v) for (b, p), v in limits.items()},
+        "limits": {f"{b}.{p}": list(v) for (b, p), v in columns.limits.items()},
         "allow_non_finite": experiment.spec.experiment.allow_non_finite,
         "shared_signals": {k: v for k, v in shared.items() if len(v) > 1},
         "jobs": processes,  # the processes that stepped the parts (1: serially, in the run's own process)
@@ -491,87 +541,108 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
     }
     # robot files accepted with [robot] allow_degenerate = true: their one-line warnings (as on stderr)
     base["warnings"] = robot_warnings(entry["path"] for entry in base["files"]["robots"])
-    status, reason, write_error = "complete", None, None
-    stop = _StopRequest()  # from here on Ctrl-C / SIGTERM end the run with its files written
-    start = time.perf_counter()
-    rows = parts = None
+    return base
+
+
+def step_and_record(experiment: Experiment, out_dir: Path, base: dict, columns: _Columns, runs: list[PartRun],
+                    processes: int, pacer: Pacer | None, stop: _StopRequest, show_progress: bool) -> _Stepped:
+    """Write run.json's start, then step the parts turn by turn, streaming results.csv: to the
+    end, to the first part's failure, or to an interrupt (every row written so far kept)."""
+    end_ns = experiment.duration_ns
+    stepped = _Stepped()
+    parts = None
     try:
         try:
             out_dir.mkdir(parents=True, exist_ok=True)
             write_json_atomic(out_dir / "run.json", base)
         except OSError as err:
             raise OutputError(f"cannot write {out_dir / 'run.json'}: {err.strerror or err}") from None
-        with CsvStream(out_dir / "results.csv", header) as stream:
-            rows = ResultRows(stream, len(header), record_ns, end_ns)
+        with CsvStream(out_dir / "results.csv", columns.header) as stream:
+            rows = stepped.rows = ResultRows(stream, len(columns.header), experiment.record_ns, end_ns)
 
             def between_ticks(_t_ns: int) -> None:
                 if stop.requested:  # Ctrl-C takes effect between ticks: every written row is whole
                     raise KeyboardInterrupt
 
             profile = experiment.spec.experiment.profile
-            parts = (ParallelParts(runs, rows, columns, end_ns, profile, between_ticks, processes) if processes > 1
-                     else SerialParts(runs, rows, columns, end_ns, profile, between_ticks))
+            parts = (ParallelParts(runs, rows, columns.first, end_ns, profile, between_ticks, processes) if processes > 1
+                     else SerialParts(runs, rows, columns.first, end_ns, profile, between_ticks))
             bar = None
             try:
                 parts.first_tick()
                 check_parts(runs, rows)
                 bar = progress_bar(end_ns, experiment.spec.experiment.name, show_progress)
-                chunks = chunk_ends(end_ns)
-                if pacer is not None:
-                    pacer.start(experiment.tick_ns)
-                    chunks = chunk_ends(end_ns, experiment.tick_ns)[1:]  # one tick each, from the second
-                for chunk_end in chunks:
-                    parts.advance(chunk_end)
-                    check_parts(runs, rows)
-                    # once every part ended, all their rows (parallel parts may be reported
-                    # ended past this chunk)
-                    ended = all(r.status != "complete" for r in runs)
-                    rows.write_before(written_until(runs, chunk_end if chunk_end < end_ns and not ended else end_ns + 1))
-                    if ended:
-                        break
-                    bar.update(min(chunk_end, end_ns))
-                    if pacer is not None and chunk_end <= end_ns:  # (the final tick steps nothing)
-                        pacer.tick(chunk_end)
-                        if chunk_end % CHUNK_NS < experiment.tick_ns:  # the live line, every CHUNK_NS
-                            bar.postfix(pacer.line())
+                _advance_to_the_end(experiment, parts, runs, rows, bar, pacer)
             except KeyboardInterrupt:
-                status, reason = "interrupted", stop.reason()
+                stepped.status, stepped.reason = "interrupted", stop.reason()
                 parts.interrupted()
                 check_parts(runs, rows)
                 rows.write_before(written_until(runs, end_ns + 1))
                 for run in runs:  # the parts it caught before their end (not those that had finished)
                     if run.status == "complete" and not run.finished:
-                        run.status, run.reason = "interrupted", reason
+                        run.status, run.reason = "interrupted", stepped.reason
             finally:
                 if bar is not None:
                     bar.close()
     except OSError as err:  # results.csv could not be written (a full disk, a file size limit)
-        write_error = err
-        status, reason = "failed", f"cannot write {out_dir / 'results.csv'}: {err.strerror or err}"
+        stepped.write_error = err
+        stepped.status, stepped.reason = "failed", f"cannot write {out_dir / 'results.csv'}: {err.strerror or err}"
     finally:
         if parts is not None:
             parts.close()  # the children ended (parallel), or every simulation terminated (serial)
-        stop.restore()
-    wall = time.perf_counter() - start
+    return stepped
+
+
+def _advance_to_the_end(experiment: Experiment, parts, runs: list[PartRun], rows: ResultRows, bar,
+                        pacer: Pacer | None) -> None:
+    """The turns after the first tick: each part advanced to the turn's end, its rows checked,
+    every row all running parts have passed written, until the end or every part ended."""
+    end_ns = experiment.duration_ns
+    chunks = chunk_ends(end_ns)
+    if pacer is not None:
+        pacer.start(experiment.tick_ns)
+        chunks = chunk_ends(end_ns, experiment.tick_ns)[1:]  # one tick each, from the second
+    for chunk_end in chunks:
+        parts.advance(chunk_end)
+        check_parts(runs, rows)
+        # once every part ended, all their rows (parallel parts may be reported ended past this chunk)
+        ended = all(r.status != "complete" for r in runs)
+        rows.write_before(written_until(runs, chunk_end if chunk_end < end_ns and not ended else end_ns + 1))
+        if ended:
+            break
+        bar.update(min(chunk_end, end_ns))
+        if pacer is not None and chunk_end <= end_ns:  # (the final tick steps nothing)
+            pacer.tick(chunk_end)
+            if chunk_end % CHUNK_NS < experiment.tick_ns:  # the live line, every CHUNK_NS
+                bar.postfix(pacer.line())
+
+
+def run_status(runs: list[PartRun], status: str, reason: str | None) -> tuple[str, str | None]:
+    """The run's status and reason: stepping's, else — when a part ended early — how the
+    first of the worst ended (``failed`` before ``interrupted`` before ``stopped``)."""
     ended = [r for r in runs if r.status != "complete"]
-    if status == "complete" and ended:  # a part ended early: the run says how the first of the worst ended
-        worst = next(kind for kind in ("failed", "interrupted", "stopped") if any(r.status == kind for r in ended))
-        status = worst
-        if len(runs) == 1:
-            reason = ended[0].reason
-        else:
-            reason = "; ".join(f"part {r.part.name!r}: {r.reason}" for r in ended if r.status == worst)
-    written = rows.rows if rows is not None else 0
+    if status != "complete" or not ended:
+        return status, reason
+    worst = next(kind for kind in ("failed", "interrupted", "stopped") if any(r.status == kind for r in ended))
+    if len(runs) == 1:
+        return worst, ended[0].reason
+    return worst, "; ".join(f"part {r.part.name!r}: {r.reason}" for r in ended if r.status == worst)
+
+
+def final_metadata(experiment: Experiment, base: dict, columns: _Columns, runs: list[PartRun],
+                   rows: ResultRows | None, status: str, reason: str | None, wall: float,
+                   pacer: Pacer | None) -> dict:
+    """run.json as the run ends: the start's, with the status, rows, timing and each part's."""
     simulated = ((rows.last_time_ns if rows is not None else None) or 0) / 1e9
     stepping = sum(r.stepping_s for r in runs)
     stepped = max((r.stepped_s for r in runs), default=0.0)
-    metadata = {
+    return {
         **base,
         "status": status,
         "reason": reason,
         "finished_at": _now(),
         "last_recorded_time_s": simulated,
-        "rows": written,
+        "rows": rows.rows if rows is not None else 0,
         "wall_time_s": wall,
         # the whole experiment (every part) over the stepping wall time of all parts, summed
         # (the same with parallel parts: what stepping costs, not how long it took)
@@ -584,11 +655,16 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
         # each independent part (e.g. one closed loop of a comparison) on its own
         "parts": {r.part.name: r.metadata() for r in runs},
         "violation": next((r.violation.as_dict() for r in runs if r.violation), None),
-        "units": units,
+        "units": columns.units,
         "blocks": {name: block.describe() for p in experiment.parts for name, block in p.simulation.blocks.items()},
         "resolved_experiment": experiment.table,
         "versions": _versions(),
     }
+
+
+def _write_final_metadata(out_dir: Path, metadata: dict, write_error: OSError | None, reason: str | None) -> str | None:
+    """Write the final run.json; an OutputError when it or results.csv could not be written.
+    Returns the run's reason."""
     try:
         write_json_atomic(out_dir / "run.json", metadata)
     except OSError as err:
@@ -597,9 +673,7 @@ def run_experiment(experiment: Experiment, out_dir: Path, show_progress: bool = 
             reason = f"cannot write {out_dir / 'run.json'}: {err.strerror or err}"
     if write_error is not None:
         raise OutputError(reason)
-    # a run interrupted through a part whose process alone was sent SIGTERM ends as SIGTERM would
-    signal_number = stop.requested or (signal.SIGTERM if any(r.status == "interrupted" for r in runs) else signal.SIGINT)
-    return RunOutcome(status, reason, out_dir, written, signal_number)
+    return reason
 
 
 def plant_levels(experiment: Experiment) -> dict[str, str]:
