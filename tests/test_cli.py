@@ -29,18 +29,23 @@ def test_inverse_dynamics_writes_tensions_csv(tmp_path):
     assert done.returncode == 0, done.stderr
     table = pd.read_csv(tmp_path / "tensions.csv")
     robot = cdrm.load_robot("cdrm8")
-    assert list(table.columns) == ["time", *robot.dof_names, *robot.cable_names]
+    forces = [f"generalised_force[{k}]" for k in range(1, robot.n_dof + 1)]
+    tensions = [f"cable_tension[{k}]" for k in range(1, robot.n_cables + 1)]
+    assert list(table.columns) == ["time", *forces, *tensions]
     assert len(table) == 201
     np.testing.assert_allclose(table["time"].to_numpy(), np.arange(201) / 100.0)
     # the written tensions reproduce the written joint torques through the wrench route
     trajectory = robot.reference_trajectory(2.0)
     for i in (0, 57, 133, 200):
         q, qd, _ = trajectory.evaluate(table["time"][i])
-        torque = robot.cable_torques(q, table[robot.cable_names].to_numpy()[i], robot.cable_velocities(q, qd))
-        np.testing.assert_allclose(torque, table[robot.dof_names].to_numpy()[i], rtol=1e-9, atol=1e-12)
-    assert table[robot.cable_names].to_numpy().min() >= robot.t_min - 1e-9
+        torque = robot.cable_torques(q, table[tensions].to_numpy()[i], robot.cable_velocities(q, qd))
+        np.testing.assert_allclose(torque, table[forces].to_numpy()[i], rtol=1e-9, atol=1e-12)
+    assert table[tensions].to_numpy().min() >= robot.t_min - 1e-9
     metadata = json.loads((tmp_path / "tensions.json").read_text())
-    assert metadata["units"]["cable1_1"] == "N" and metadata["units"]["u1_pitch"] == "N.m"
+    assert metadata["units"]["cable_tension[1]"] == "N" and metadata["units"]["generalised_force[1]"] == "N.m"
+    # the elements named as run.json names a signal's: the robot's coordinates and cables
+    assert metadata["signals"] == [{"port": "generalised_force", "columns": forces, "elements": robot.dof_names},
+                                   {"port": "cable_tension", "columns": tensions, "elements": robot.cable_names}]
     assert metadata["infeasible_samples"] == 0 and metadata["status"] == "complete"
 
 

@@ -235,5 +235,5 @@ def test_a_recorded_output_takes_the_name_it_is_given(tmp_path):
     assert header == ["time", "ref.q", "push.force"]
     metadata = json.loads((out / "run.json").read_text())
     assert metadata["units"]["push.force"] == "N"  # the unit of plant.force, which it drives
-    assert {"block": "push", "port": "force", "columns": ["push.force"]} in metadata["signals"]
+    assert {"block": "push", "port": "force", "columns": ["push.force"], "elements": ["force"]} in metadata["signals"]
     assert (metadata["violation"]["block"], metadata["violation"]["port"]) == ("push", "force")

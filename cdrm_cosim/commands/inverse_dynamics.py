@@ -2,9 +2,11 @@
 CDRM Wang et al.'s Fig. 9): inverse dynamics, the structure matrix with cable friction, and
 tension allocation at every sample.
 
-Writes OUT/tensions.csv (time in s, the required generalised forces, cable tensions in N),
-OUT/tensions.json (units, robot, allocation status, infeasible samples, wall time, and the
-provenance keys of run.json: command, host, toolchain, the robot file's hashes) and
+Writes OUT/tensions.csv (``time`` in s, ``generalised_force[k]`` the required generalised
+forces, ``cable_tension[k]`` the cable tensions in N), OUT/tensions.json (``signals``: each
+quantity's columns and the robot's name of each element, as in run.json; units, robot,
+allocation status, infeasible samples, wall time, and the provenance keys of run.json:
+command, host, toolchain, the robot file's hashes) and
 OUT/tensions.png (the tensions along the motion, one panel per joint's cables, with the t_min
 line: the paper's Fig. 9).
 """
@@ -49,6 +51,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/inverse-dynamics"), help="output directory")
 
 
+def tensions_signal(port: str, names: list[str]) -> dict:
+    """One quantity of tensions.csv as run.json names a signal: ``port[k]`` columns (k from 1),
+    the robot's name of each element."""
+    return {"port": port, "columns": [f"{port}[{k}]" for k in range(1, len(names) + 1)], "elements": list(names)}
+
+
 def run(args: argparse.Namespace) -> int:
     if args.payload < 0:
         raise UsageError(f"--payload: must be >= 0 kg, got {args.payload}")
@@ -64,8 +72,12 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         raise UsageError(f"--robot: {err}") from None
     n_samples = int(round(trajectory.duration * args.rate)) + 1
-    header = ["time", *robot.dof_names, *robot.cable_names]
-    units = {"time": "s", **{n: robot.force_unit for n in robot.dof_names}, **{n: "N" for n in robot.cable_names}}
+    signals = [tensions_signal(port, names) for port, names in (("generalised_force", robot.dof_names),
+                                                                  ("cable_tension", robot.cable_names))]
+    header = ["time", *(c for signal in signals for c in signal["columns"])]
+    force_units = robot.force_unit.split(",")
+    units = {"time": "s", **{c: force_units[min(k, len(force_units) - 1)] for k, c in enumerate(signals[0]["columns"])},
+             **{c: "N" for c in signals[1]["columns"]}}
     infeasible: list[dict] = []
     min_tension, max_tension = np.inf, -np.inf
     start = time.perf_counter()
@@ -93,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         "rate_hz": args.rate,
         "samples": n_samples,
         "units": units,
+        # the columns of each quantity and the name of each element (as run.json's signals)
+        "signals": signals,
         # one number each (the figure's lines); bounds per cable: the lowest t_min, the highest
         # t_max, and each cable's below
         "t_min_N": float(low.min()),

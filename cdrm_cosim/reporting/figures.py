@@ -5,12 +5,11 @@ when a block name would put it outside the run directory.
 Also the drawing toolkit the report (:mod:`cdrm_cosim.reporting.report`) and ``cdrm-cosim
 inverse-dynamics`` share:
 
-- **Element names.** A column ``block.port[i]`` is named after the robot model nearest the
-  block (its own ``robot``, a plant's robot file, or that of a block it is connected to): the
-  model's ``dof_names`` when the port has n_dof elements, its ``cable_names`` when it has one
-  per cable (or one per drive), the regressor's parameter names for a ``cdrm_adaptive`` block's
-  θ̂. Cables named ``cable{k}_{j}`` (the CDRM's cables of joint k) are grouped per joint k; θ̂
-  is grouped per parameter kind (mass, first moments, inertia, friction), coloured per body.
+- **Element names.** A line is named by its element's name in the robot's own terms
+  (:mod:`cdrm_cosim.loading.signal_names`, as run.json's ``signals`` give them: coordinates,
+  cables, motors, θ̂ parameters). Cables named ``cable{k}_{j}`` (the CDRM's cables of joint k)
+  are grouped per joint k; θ̂ is grouped per parameter kind (mass, first moments, inertia,
+  friction), coloured per body.
 - **Units.** From run.json's ``units`` (which give a generic block, a reference or a PID, the
   unit of what it feeds: :mod:`cdrm_cosim.loading.signal_units`) and, for a ``cdrm_adaptive`` block's
   θ̂, its parameters' units. An axis whose unit is not known says ``[–]``.
@@ -31,7 +30,6 @@ from __future__ import annotations
 import io
 import json
 import re
-from functools import lru_cache
 from pathlib import Path
 
 import matplotlib
@@ -44,6 +42,7 @@ from matplotlib.figure import Figure  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
+from cdrm_cosim.loading.signal_names import GREEK, element_names, theta_layout  # noqa: E402
 from cdrm_cosim.running.results import inside, write_atomic  # noqa: E402
 
 #: lines of one panel drawn with one legend entry each at most; beyond, a legend per group
@@ -122,119 +121,7 @@ class _quiet:
         self._catch.__exit__(*exc)
 
 
-# --- the run's metadata: models, element names, units ------------------------------------------
-
-@lru_cache(maxsize=32)
-def _load_model_cached(robot: str):
-    from cdrm_cosim.family import load_model
-
-    return load_model(robot)
-
-
-def _load_model(robot: str | None):
-    if not robot:
-        return None
-    try:
-        return _load_model_cached(robot)
-    except Exception:  # noqa: BLE001 - a figure label is not worth failing a run for
-        return None
-
-
-def _robot_of(metadata: dict, block: str) -> str | None:
-    """The robot file a block names itself (a plant's ``robot``, a block's ``robot`` parameter)."""
-    resolved = metadata.get("resolved_experiment") or {}
-    plants = resolved.get("plants") or {}
-    robot = None
-    if isinstance(plants.get(block), dict):
-        robot = plants[block].get("robot")
-    elif block == "plant" and isinstance(resolved.get("plant"), dict):
-        robot = resolved["plant"].get("robot")
-    else:
-        parameters = ((metadata.get("blocks") or {}).get(block) or {}).get("parameters") or {}
-        robot = parameters.get("robot") if isinstance(parameters, dict) else None
-    if not isinstance(robot, str):
-        return None
-    if robot.endswith(".toml") and not Path(robot).is_absolute():
-        robot = str(Path(metadata.get("experiment_file") or ".").parent / robot)
-    return robot
-
-
-def _connections(metadata: dict) -> list[tuple[str, str, str, str]]:
-    """(source block, source port, target block, target port) of every connection."""
-    pairs = []
-    for text in (metadata.get("resolved_experiment") or {}).get("connections") or ():
-        source, _, target = str(text).partition("->")
-        (sb, _, sp), (tb, _, tp) = source.strip().partition("."), target.strip().partition(".")
-        if sp and tp:
-            pairs.append((sb, sp, tb, tp))
-    return pairs
-
-
-def model_near(metadata: dict, block: str):
-    """The robot model of ``block``, else of the first block connected to it that has one."""
-    model = _load_model(_robot_of(metadata, block))
-    if model is not None:
-        return model
-    for sb, _sp, tb, _tp in _connections(metadata):
-        other = tb if sb == block else sb if tb == block else None
-        if other is not None:
-            model = _load_model(_robot_of(metadata, other))
-            if model is not None:
-                return model
-    return None
-
-
-def _port_of(column: str) -> tuple[str, str]:
-    block, _, element = column.partition(".")
-    return block, element.split("[")[0]
-
-
-def _index_of(column: str) -> int | None:
-    match = re.search(r"\[(\d+)\]$", column)
-    return int(match.group(1)) - 1 if match else None
-
-
-def element_names(metadata: dict, columns: list[str], model=None) -> list[str]:
-    """A readable name per column of one signal: the model's dof / cable / drive / θ̂ names
-    where the element count matches, else the column's element name (``q[3]``)."""
-    if not columns:
-        return []
-    block, port = _port_of(columns[0])
-    fallback = [c.partition(".")[2] for c in columns]
-    layout = theta_layout(metadata, columns)
-    if layout is not None:
-        return layout["names"]
-    model = model if model is not None else model_near(metadata, block)
-    indices = [_index_of(c) for c in columns]
-    if model is None or None in indices:
-        return fallback
-    n = max(indices) + 1
-    cables = list(getattr(model, "cable_names", []) or [])
-    dofs = list(getattr(model, "dof_names", []) or [])
-    drives = getattr(model, "drives", None) or ()
-    motors = [motor_name(k, [cables[c] for c in drive]) for k, drive in enumerate(drives)] if cables else []
-    if any(word in port for word in ("motor", "drive")):
-        # a motor's signal, one per motor: named by motor (the motor of cable1_1: motor1_1)
-        if not motors and cables:
-            motors = [motor_name(k, [cable]) for k, cable in enumerate(cables)]
-        candidates = [motors, dofs]
-    elif any(word in port for word in ("tension", "cable")):
-        candidates = [cables, motors, dofs]
-    else:
-        candidates = [[pretty_name(d) for d in dofs], cables, motors]
-    for names in candidates:
-        if names and len(names) == n:
-            return [names[i] for i in indices]
-    return fallback
-
-
-def motor_name(k: int, cables: list[str]) -> str:
-    """The name of motor ``k`` (0-based) driving ``cables``: ``motor1_1`` for the one motor of
-    ``cable1_1``, ``motor3`` for ``cable3``'s, ``motor2 (cable3+cable4)`` for a motor of two."""
-    if len(cables) == 1 and cables[0].startswith("cable"):
-        return "motor" + cables[0][len("cable"):]
-    return f"motor{k + 1}" + (f" ({'+'.join(cables)})" if cables else "")
-
+# --- units ---------------------------------------------------------------------------------
 
 class Units:
     """The unit of each column: run.json's, else (θ̂) its parameter's (see the module
@@ -255,27 +142,6 @@ class Units:
         return layout["units"][0] if layout is not None else UNKNOWN_UNIT
 
 
-def theta_layout(metadata: dict, columns: list[str]) -> dict | None:
-    """The layout of an estimate's columns — names (``link1.mcx``), kinds, bodies and units per
-    entry — from the block's ``estimate_layout`` in run.json (the CDRM's ``cdrm_adaptive``
-    records its θ̂ there); None for a signal without one."""
-    if not columns:
-        return None
-    block, port = _port_of(columns[0])
-    spec = (metadata.get("blocks") or {}).get(block) or {}
-    layout = (spec.get("estimate_layout") or {}).get(port)
-    if not layout:
-        return None
-    indices = [_index_of(c) for c in columns]
-    if None in indices or max(indices) >= len(layout["names"]):
-        return None
-    names = layout["names"]
-    full = {"names": names, "kinds": layout["kinds"], "units": layout["units"],
-            "groups": [name.split(".")[0] for name in names],  # body (or joint, for friction)
-            "members": [name.split(".", 1)[1] for name in names]}
-    return {key: [values[i] for i in indices] for key, values in full.items()}
-
-
 def group_elements(names: list[str]) -> list[tuple[str, list[int]]]:
     """Elements in groups: ``cable{k}_{j}`` (and ``u{k}_pitch/yaw``) by k, in first-seen
     order; one group of all when the names do not split so."""
@@ -291,8 +157,6 @@ def group_elements(names: list[str]) -> list[tuple[str, list[int]]]:
 
 
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
-_GREEK = {"alpha": "α", "beta": "β", "gamma": "γ", "delta": "δ", "theta": "θ", "phi": "φ", "psi": "ψ",
-          "omega": "ω", "lambda": "λ", "tau": "τ"}
 
 
 def pretty_unit(unit: str) -> str:
@@ -307,12 +171,6 @@ def pretty_units(units: str) -> str:
     """A comma-separated unit list (a model's ``N,N,N.m``) as its distinct units, pretty:
     ``N, N·m``."""
     return ", ".join(dict.fromkeys(pretty_unit(unit.strip()) for unit in units.split(",")))
-
-
-def pretty_name(name: str) -> str:
-    """A coordinate's name in its own terms: ``phi_G`` as φ_G, ``theta_x`` as θ_x (spelt-out Greek
-    letters at the start of a name or after an underscore)."""
-    return re.sub(r"(?<![A-Za-z])(" + "|".join(_GREEK) + r")(?![a-z])", lambda m: _GREEK[m.group(1)], name)
 
 
 def axis_label(quantity: str, unit: str) -> str:
@@ -479,7 +337,7 @@ def is_estimate(port: str) -> bool:
 def estimate_symbol(port: str, name: str) -> str:
     """An estimate's axis name: ``a_hat[2]`` as â[2], ``theta_hat[3]`` as θ̂[3]."""
     base = port[: -len("_hat")]
-    symbol = (_GREEK.get(base, base) + "\u0302") if base else port
+    symbol = (GREEK.get(base, base) + "\u0302") if base else port
     index = name[len(port):] if name.startswith(port) else f" {name}"
     return symbol + index
 
@@ -589,19 +447,18 @@ def plot_inverse_dynamics(out_dir: Path) -> Path:
     table = pd.read_csv(out_dir / "tensions.csv")
     metadata = json.loads((out_dir / "tensions.json").read_text())
     units = metadata.get("units") or {}
-    model = _load_model(metadata.get("robot_file") or metadata.get("robot"))
-    cables = list(getattr(model, "cable_names", None) or [c for c in table.columns if units.get(c) == "N"])
-    cables = [c for c in cables if c in table.columns]
+    tensions = next(signal for signal in metadata["signals"] if signal["port"] == "cable_tension")
+    columns, cables = tensions["columns"], tensions["elements"]
     groups = group_elements(cables)
     fig, axes = figure(len(groups), 1, row_height=1.8 if len(groups) > 2 else 2.6, legend_room=1.8, sharey=True)
     time = table["time"].to_numpy()
     t_min, t_max = metadata.get("t_min_N"), metadata.get("t_max_N")
-    everything = table[cables].to_numpy()
+    everything = table[columns].to_numpy()
     low, high = float(np.nanmin(everything)), float(np.nanmax(everything))
     span = high - low
     for ax, (group, members) in zip(axes[:, 0], groups):
         names = [cables[i] for i in members]
-        draw_lines(ax, time, table[names].to_numpy(), names, legend=False)
+        draw_lines(ax, time, table[[columns[i] for i in members]].to_numpy(), names, legend=False)
         # the bounds black, dashed as no cable is; one far off the tensions named, not scaled to
         for value, label, dashes in ((t_min, "t_min", (0, (6, 2))), (t_max, "t_max", (0, (1, 1.5)))):
             if value is None or not np.isfinite(value):
@@ -612,7 +469,8 @@ def plot_inverse_dynamics(out_dir: Path) -> Path:
             else:
                 ax.plot([], [], color="black", linestyle=dashes, linewidth=1.4,
                         label=f"{text} (off scale: {'above' if value > high else 'below'} all)")
-        ax.set_ylabel(axis_label(f"tension{' ' + group if group else ''}", units.get(names[0], "N")), fontsize=8)
+        ax.set_ylabel(axis_label(f"tension{' ' + group if group else ''}", units.get(columns[members[0]], "N")),
+                      fontsize=8)
         ax.grid(True, alpha=0.3)
         legend_outside(ax)
     axes[-1, 0].set_xlabel(axis_label("time", units.get("time", "s")))

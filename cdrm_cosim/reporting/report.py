@@ -34,6 +34,7 @@ import numpy as np
 from matplotlib.lines import Line2D
 import pandas as pd
 
+from cdrm_cosim.loading.signal_names import element_names, model_near, theta_layout
 from cdrm_cosim.reporting import figures as F
 from cdrm_cosim.reporting.animation import pose_strip
 from cdrm_cosim.errors import UsageError
@@ -279,12 +280,12 @@ class _Run:
     def model(self, signal: str):
         block = _plant_of(signal)
         if block not in self._models:
-            self._models[block] = F.model_near(self.metadata, block)
+            self._models[block] = model_near(self.metadata, block)
         return self._models[block]
 
     def names(self, signal: str, model_signal: str | None = None) -> list[str]:
         columns = _columns(self.table, signal)
-        return F.element_names(self.metadata, columns, self.model(model_signal or signal))
+        return element_names(self.metadata, columns, self.model(model_signal or signal))
 
     def unit(self, column: str) -> str:
         return self.units.column(column)
@@ -561,7 +562,7 @@ def _figure_theta(run: _Run, path: Path, converged: dict[str, tuple[float, float
     if not loops:
         return False
     table = run.table
-    layouts = [F.theta_layout(run.metadata, _columns(table, loop["theta"])) for loop in loops]
+    layouts = [theta_layout(run.metadata, _columns(table, loop["theta"])) for loop in loops]
     if not all(layouts):
         return _figure_estimate_rows(run, "theta", "parameter estimates θ̂", path, converged)
     kinds = list(dict.fromkeys(layouts[0]["kinds"]))

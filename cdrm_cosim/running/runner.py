@@ -36,6 +36,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from cdrm_cosim.loading.experiment import Experiment, ExperimentPart, Recorded
+from cdrm_cosim.loading import signal_names
 from cdrm_cosim.running.limits import SignalCheck, resolve_limits
 from cdrm_cosim.running.parallel_parts import ParallelParts, processes_for
 from cdrm_cosim.running.results import CsvStream, OutputError, check_directory, inside, write_json_atomic
@@ -66,13 +67,17 @@ def column_names(experiment: Experiment) -> tuple[list[str], dict[str, str], dic
 
 
 def signal_layout(experiment: Experiment) -> list[dict]:
-    """Per recorded signal: the block (as the experiment names it), port and its columns."""
+    """Per recorded signal: the block (as the experiment names it), port, its columns and the
+    name of each element in the robot's terms (:mod:`cdrm_cosim.loading.signal_names`)."""
     header, _units, first = column_names(experiment)
+    described = {"resolved_experiment": experiment.table, "experiment_file": str(experiment.path),
+                 "blocks": {name: block.describe() for p in experiment.parts for name, block in p.simulation.blocks.items()}}
     layout = []
     for recorded in experiment.signals:
         size = experiment.block(recorded.block).output_port(recorded.port).size
-        layout.append({"block": recorded.label, "port": recorded.name,
-                       "columns": header[first[recorded]: first[recorded] + size]})
+        columns = header[first[recorded]: first[recorded] + size]
+        layout.append({"block": recorded.label, "port": recorded.name, "columns": columns,
+                       "elements": signal_names.element_names(described, columns, pretty=False)})
     return layout
 
 

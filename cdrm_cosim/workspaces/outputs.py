@@ -70,7 +70,8 @@ def figures(out_dir: Path, robot, table: pd.DataFrame, grid, path: pd.DataFrame 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cdrm_cosim.reporting.figures import pretty_name, pretty_units
+    from cdrm_cosim.loading.signal_names import pretty_name
+    from cdrm_cosim.reporting.figures import pretty_units
 
     column_units = units(robot, table)
     label = lambda name: f"{pretty_name(name)} [{pretty_units(column_units[name])}]"  # noqa: E731
