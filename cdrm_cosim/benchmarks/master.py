@@ -4,7 +4,7 @@ Part 1, a foreign FMU: the Modelica Reference-FMUs' VanDerPol and BouncingBall (
 co-simulation; built here with cmake from a source checkout, ``--source``, or given as
 ``--fmu`` paths), stepped at 1 ms with every step's outputs recorded in memory (a warm-up run first), by our
 orchestrator (the compiled loop, in one call as a sweep member or a hardware loop would
-step, and in the runner's 50-ms turns; and the Python loop), by ``fmpy.simulate_fmu``, by
+step, and in the runner's turns of ``CHUNK_NS``; and the Python loop), by ``fmpy.simulate_fmu``, by
 libcosim's ``simulate_until`` (``libcosimpy``, a time-series observer on every output) and by
 a hand-written C loop (fmi2DoStep + fmi2GetReal into a preallocated array, compiled with
 gcc), all in one run: µs per step, the best of ``--repeat``, and ratios to the C loop.
@@ -33,7 +33,7 @@ from fmpy import extract, read_model_description
 from cdrm_cosim.blocks.fmu_block import FmuBlock
 from cdrm_cosim.errors import UsageError
 from cdrm_cosim.orchestrator.simulation import Simulation
-from cdrm_cosim.running.stepping import chunk_ends
+from cdrm_cosim.running.stepping import CHUNK_NS, chunk_ends
 
 TICK_NS = 1_000_000
 REFERENCE_FMUS = ("VanDerPol", "BouncingBall")
@@ -234,7 +234,7 @@ def _foreign(paths: list[Path], args: argparse.Namespace, directory: Path) -> li
         measured = {
             "C loop": _c_loop(program, path, unzipped, ticks, args.repeat),
             "cdrm-cosim, compiled loop, one call": _best(args.repeat, lambda: _orchestrator(path, ticks, True, False)),
-            "cdrm-cosim, compiled loop, 50-ms turns": _best(args.repeat, lambda: _orchestrator(path, ticks, True, True)),
+            f"cdrm-cosim, compiled loop, {CHUNK_NS // 1_000_000}-ms turns": _best(args.repeat, lambda: _orchestrator(path, ticks, True, True)),
             "cdrm-cosim, Python loop": _best(args.repeat, lambda: _orchestrator(path, ticks, False, True)),
             "libcosim simulate_until": _best(args.repeat, lambda: _libcosim(path, ticks)),
             "fmpy.simulate_fmu": _best(args.repeat, lambda: _fmpy(path, ticks, unzipped)),
