@@ -195,6 +195,13 @@ class CableRobot(ABC):
         that method steps in Python."""
         return None
 
+    def allocation_parts(self, method: str) -> list[tuple[int, list[int], list[int]]] | None:
+        """The parts ``method`` solves one after the other, when it does: ``[(label, rows,
+        cables), …]`` in the order solved, each part's ``cables`` holding its ``rows`` once the
+        cables of the parts before it are set (the workspace analysis's margin per part); None
+        (the default) for an allocation of the whole force at once."""
+        return None
+
     def required_tensions(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, payload: float = 0.0,
                           method: str | None = None) -> AllocationResult:
         """Inverse dynamics and allocation with friction: the tensions a motion needs."""

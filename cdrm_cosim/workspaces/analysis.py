@@ -82,12 +82,20 @@ def capacity_margins(robot, A: np.ndarray, centres: np.ndarray, half_widths: np.
     if robot.n_cables < robot.n_wrench:
         raise UsageError(f"robot {robot.name!r}: {robot.n_cables} cables for {robot.n_wrench} wrench rows span no "
                          "open set of wrenches: no capacity margin (wrench-feasible, static)")
-    count = A.shape[0]
+    return bounded_margins(A, centres, half_widths, *robot.tension_bounds(), closure, kernel)
+
+
+def bounded_margins(A: np.ndarray, centres: np.ndarray, half_widths: np.ndarray, t_min: np.ndarray,
+                    t_max: np.ndarray, closure: bool = False,
+                    kernel=kernels.null_space_margins) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`capacity_margins` of structure matrices ``A`` (P × m × n) with the tension bounds
+    ``t_min``, ``t_max`` (n each, N)."""
+    count, m, n = A.shape
     margin, closed = np.empty(count), np.zeros(count)
-    rows = (subsets if kernel is kernels.hyperplane_margins else complements)(robot.n_wrench, robot.n_cables)
-    kernel(np.ascontiguousarray(A), rows, *robot.tension_bounds(),
-           np.ascontiguousarray(centres, dtype=float), np.ascontiguousarray(half_widths, dtype=float), margin, closed,
-           closure)
+    rows = (subsets if kernel is kernels.hyperplane_margins else complements)(m, n)
+    kernel(np.ascontiguousarray(A), rows, np.ascontiguousarray(t_min, dtype=float),
+           np.ascontiguousarray(t_max, dtype=float), np.ascontiguousarray(centres, dtype=float),
+           np.ascontiguousarray(half_widths, dtype=float), margin, closed, closure)
     return margin, closed
 
 
@@ -105,15 +113,35 @@ def wrench_closure(robot, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return closed > 0.0, closed
 
 
-def allocation_codes(robot, poses: np.ndarray, G: np.ndarray) -> np.ndarray:
+def allocations(robot, poses: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The robot's default allocation of its gravity force at every pose, for a family
-    method that is not one of :data:`EXACT_METHODS`: 0 when it holds it within the bounds,
-    else the allocation step's failure code (the CDRM's recursive allocation: the first
-    universal joint, tip to base, that it cannot hold)."""
+    method that is not one of :data:`EXACT_METHODS`: (its code, 0 when it holds it within the
+    bounds, else the allocation step's failure code — the CDRM's recursive allocation: the
+    first universal joint, tip to base, that it cannot hold; the tensions it chose, P × n)."""
     step = robot.allocation_step(robot.allocation_methods[0])
-    tension, zeros = np.empty(robot.n_cables), np.zeros(robot.n_dof)
-    return np.array([step(np.ascontiguousarray(q), zeros, np.ascontiguousarray(g), False, tension)
-                     for q, g in zip(poses, G)], dtype=np.int64)
+    tensions, zeros = np.empty((len(poses), robot.n_cables)), np.zeros(robot.n_dof)
+    codes = np.array([step(np.ascontiguousarray(q), zeros, np.ascontiguousarray(g), False, tension)
+                      for q, g, tension in zip(poses, G, tensions)], dtype=np.int64)
+    return codes, tensions
+
+
+def part_margins(robot, A: np.ndarray, G: np.ndarray, tensions: np.ndarray) -> dict[str, np.ndarray]:
+    """The static margin of each part of an allocation that solves parts in turn
+    (:meth:`~cdrm_cosim.cable.protocol.CableRobot.allocation_parts`): part k's rows of G(q), less
+    what the cables of the parts solved before it give with the tensions the allocation chose,
+    against what part k's own cables can give within their bounds. ``{"part_margin[k]": …}``
+    by label k; none for an allocation of the whole force at once."""
+    parts = robot.allocation_parts(robot.allocation_methods[0])
+    if not parts:
+        return {}
+    t_min, t_max = robot.tension_bounds()
+    out, solved = {}, []
+    for label, rows, cables in parts:
+        residual = G[:, rows] - np.einsum("prc,pc->pr", A[:, rows][:, :, solved], tensions[:, solved])
+        out[label] = bounded_margins(A[:, rows][:, :, cables], residual, np.zeros(len(rows)), t_min[cables],
+                                     t_max[cables])[0]
+        solved = solved + list(cables)
+    return {f"part_margin[{label}]": out[label] for label in sorted(out)}
 
 
 def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -159,7 +187,8 @@ def evaluate(robot, poses: np.ndarray, criteria: tuple[str, ...] = CRITERIA, wre
             margin, _ = capacity_margins(robot, A, G, np.zeros(robot.n_wrench))
             out["static"], out["static_margin"] = margin >= 0.0, margin
             if robot.allocation_methods[0] not in EXACT_METHODS:
-                out["allocation_code"] = allocation_codes(robot, poses, G)
+                out["allocation_code"], tensions = allocations(robot, poses, G)
+                out.update(part_margins(robot, A, G, tensions))
     if "interference" in criteria:
         starts, ends = robot.cable_segments(poses)
         distance = segment_distances(starts, ends)

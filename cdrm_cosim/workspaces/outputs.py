@@ -25,7 +25,14 @@ def units(robot, table: pd.DataFrame) -> dict[str, str]:
     for columns in COLUMNS.values():
         found.update({name: robot.force_unit if unit == "force_unit" else unit or "bool"
                       for name, unit in columns.items() if name in table.columns})
+    found.update({name: robot.force_unit for name in part_columns(table)})
     return found
+
+
+def part_columns(table: pd.DataFrame) -> list[str]:
+    """The ``part_margin[k]`` columns: the static margin of each part of an allocation that
+    solves parts in turn (the CDRM's universal joints)."""
+    return [name for name in table.columns if name.startswith("part_margin[")]
 
 
 def summary(robot, table: pd.DataFrame, grid, settings: dict, dispatch: dict, argv: list[str] | None) -> dict:
@@ -48,6 +55,11 @@ def summary(robot, table: pd.DataFrame, grid, settings: dict, dispatch: dict, ar
                           "volume_unit": "*".join(units(robot, table)[n] for n in names),
                           "bounding_box": {n: [float(inside[n].min()), float(inside[n].max())] if len(inside) else None
                                            for n in names}})
+        if criterion == "static" and part_columns(table):
+            # each part of the allocation: the poses where it holds its rows (margin ≥ 0)
+            entry["parts"] = {name: {"poses_passing": int((table[name] >= 0.0).sum()),
+                                     "margin_min": float(table[name].min()), "margin_max": float(table[name].max())}
+                              for name in part_columns(table)}
         criteria[criterion] = entry
     return {"robot": robot.name, "robot_file": str(robot.source), "criteria": criteria, "settings": settings,
             "units": units(robot, table), "dispatch": dispatch, **robot_provenance(robot.source, argv, "workspace")}

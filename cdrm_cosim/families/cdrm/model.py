@@ -213,6 +213,14 @@ class CdrmRobot(CableRobot):
 
         return step
 
+    def allocation_parts(self, method: str) -> list[tuple[int, list[int], list[int]]] | None:
+        """``"recursive"``: universal joint k (1-based), tip to base: its rows 2k−1, 2k (pitch,
+        yaw) held by its three cables 3k−2 … 3k once the distal joints' cables are set (Eq. 33-37)."""
+        if method != "recursive":
+            return None
+        joints = self.n_dof // 2
+        return [(k, [2 * k - 2, 2 * k - 1], [3 * k - 3, 3 * k - 2, 3 * k - 1]) for k in range(joints, 0, -1)]
+
     def allocation_kernel(self, method: str, friction: bool = True):
         """``"recursive"``: ``kernels.allocation_step`` (the friction-aware map when ``friction``
         and Algorithm 1 in one call; ``status[0]`` the first failed joint or 0); others: None."""
