@@ -148,6 +148,31 @@ def test_geometry_held_for_one_pose_is_recomputed_for_any_other(name):
                     assert robot.cable_lengths(second).tobytes() == fresh.cable_lengths(second).tobytes()
 
 
+@pytest.mark.parametrize("name", GENERIC)
+def test_free_spans_run_from_the_eyelet_or_the_pulley_tangent_to_the_attachment(name):
+    """cable_segments (the interference test's spans): an eyelet's span starts at D_i; a
+    pulley's at a point of its circle (centre C = D + r e, e ⊥ the swivel axis towards B) where
+    the span is tangent to it, in the pulley's plane; every span ends at B_i = P + R b_i."""
+    robot = load_model(name)
+    poses = np.array(random_poses(robot, 6, np.random.default_rng(RNG_SEED)))
+    starts, ends = robot.cable_segments(poses)
+    for q, start, end in zip(poses, starts, ends):
+        position, rotation = robot.frame(q)
+        assert np.allclose(end, position + robot.attachments @ rotation.T, rtol=0, atol=1e-12)
+        for i in range(robot.n_cables):
+            exit_point, axis, radius = robot.exits[i], robot.axes[i], robot.radii[i]
+            if radius == 0:
+                assert (start[i] == exit_point).all()
+                continue
+            v = end[i] - exit_point
+            e = v - (axis @ v) * axis
+            centre = exit_point + radius * e / np.linalg.norm(e)
+            spoke, span = start[i] - centre, end[i] - start[i]
+            assert abs(np.linalg.norm(spoke) - radius) < 1e-12 and abs(spoke @ span) < 1e-12 * np.linalg.norm(span)
+            normal = np.cross(e, axis)
+            assert abs(normal @ (start[i] - exit_point)) < 1e-12 and abs(normal @ span) < 1e-12
+
+
 def test_pulley_lengths_include_the_wrap_and_differ_from_an_eyelet():
     """Independently: the straight segment from the tangent point is tangent to the pulley
     circle, and the length is r β plus that segment."""

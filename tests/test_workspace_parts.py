@@ -50,3 +50,42 @@ def test_workspace_json_counts_each_joint_s_poses():
     assert list(parts) == [f"part_margin[{k}]" for k in range(1, 5)]
     for name, entry in parts.items():
         assert entry["poses_passing"] == int((table[name] >= 0).sum()) and summary["units"][name] == "N.m"
+
+
+def _inside_depth(hull_points: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """How deep each sample lies inside the convex hull of ``hull_points`` (Qhull's facets;
+    ≤ 0 outside), in the hull's own dimension."""
+    equations = ConvexHull(hull_points).equations
+    return -np.max(samples @ equations[:, :-1].T + equations[:, -1], axis=1)
+
+
+@pytest.mark.parametrize("name, spans", [("caroca", (0.3, 1.2)), ("cdpr_spatial8", (0.3, 1.2)), ("cogiro", (0.3, 1.2)),
+                                         ("kntu", (0.1, 3.0))])
+def test_a_cable_runs_into_the_platform_exactly_where_its_margin_is_negative(name, spans):
+    """The platform margin against points sampled along every span, tested for lying inside
+    the convex hull of the attachments (Qhull), pose by pose; the planar KNTU in its plane."""
+    robot = load_model(name)
+    rng = np.random.default_rng(22)
+    move, turn = spans
+    home = np.asarray(robot.home_pose, dtype=float)
+    scale = np.where([n.startswith(("theta", "phi")) for n in robot.dof_names], turn, move)
+    poses = home + rng.uniform(-1.0, 1.0, (400, robot.n_dof)) * scale
+    out = evaluate(robot, poses, ("interference",))
+    starts, ends = robot.cable_segments(poses)
+    fractions = np.linspace(0.002, 1.0, 500)[:, None]
+    planar = robot.n_dof == 3
+    decided = 0
+    for p in range(len(poses)):
+        margin = out["platform_margin"][p]
+        if abs(margin) < 0.05:  # near tangency the sampling decides nothing
+            continue
+        dims = slice(0, 2) if planar else slice(0, 3)
+        hull = ends[p][:, dims]
+        size = np.abs(hull - hull.mean(axis=0)).max()
+        deepest = max(_inside_depth(hull, ends[p, i, dims] + fractions * (starts[p, i, dims] - ends[p, i, dims])).max()
+                      for i in range(robot.n_cables))
+        assert (deepest > 1e-6 * size) == (margin < 0), (p, margin, deepest)
+        decided += 1
+    runs_in = (out["platform_margin"] < -0.05).sum()
+    assert decided > 300 and 10 < runs_in < decided  # both outcomes are checked
+    assert (out["interference_free"] <= (out["platform_margin"] >= 0)).all()

@@ -26,7 +26,7 @@ COLUMNS = {
     "wrench-closure": {"wrench_closure": None, "closure_margin": "1"},
     "wrench-feasible": {"wrench_feasible": None, "capacity_margin": "force_unit"},
     "static": {"static": None, "static_margin": "force_unit", "allocation_code": "1"},
-    "interference": {"interference_free": None, "cable_distance": "m"},
+    "interference": {"interference_free": None, "cable_distance": "m", "platform_margin": "1"},
 }
 
 
@@ -155,6 +155,79 @@ def segment_distances(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     return best
 
 
+#: points closer than this (relative to the platform's size) to a facet's plane lie on it
+_ON_FACET = 1e-9
+
+
+def platform_facets(starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """The platform as the convex hull of the cables' attachments at one pose (``ends``,
+    n × 3; ``starts`` the exits): (its facets as vertex indices, F × 3 — a triangle, or a
+    polygon's edge a b with c a third point of its plane; a flat plate's two faces as −1 —,
+    which facets hold each cable's attachment, n × F bool, whether it is a solid). None for a
+    platform with no extent (one point or a line: a point-mass platform). A platform whose
+    attachments lie in one plane is a polygon: in the plane of the whole robot (a planar
+    robot) its edges, else (a flat plate in space) its edges and its two faces."""
+    from scipy.spatial import ConvexHull
+
+    centre = ends.mean(axis=0)
+    size = float(np.abs(ends - centre).max())
+    if not size > 0.0:
+        return None
+    _u, values, basis = np.linalg.svd(ends - centre)
+    rank = int((values > _ON_FACET * size * len(ends)).sum())
+    if rank < 2:
+        return None
+    if rank == 3:
+        facets = ConvexHull(ends).simplices
+    else:
+        edges = ConvexHull((ends - centre) @ basis[:2].T).simplices
+        first = ends[edges[0, 0]]
+        third = int(np.argmax(np.linalg.norm(np.cross(ends[edges[0, 1]] - first, ends - first), axis=1)))
+        facets = np.array([[a, b, third] for a, b in edges])
+    normals = _facet_normals(ends[None], facets, rank == 3)[0]
+    holds = np.abs(np.einsum("fk,nfk->nf", normals, ends[:, None, :] - ends[facets[:, 0]][None])) < _ON_FACET * size
+    in_the_robot_s_plane = float(np.abs((starts - centre) @ basis[2]).max()) <= _ON_FACET * size * len(ends)
+    if rank == 2 and not in_the_robot_s_plane:  # a flat plate in space: its two faces hold every attachment
+        holds = np.concatenate([holds, np.ones((len(ends), 2), dtype=bool)], axis=1)
+        facets = np.concatenate([facets, np.full((2, 3), -1)])
+    return facets, holds, rank == 3
+
+
+def _facet_normals(ends: np.ndarray, facets: np.ndarray, solid: bool) -> np.ndarray:
+    """Unit outward normals of the facets at every pose (P × F × 3) from the attachments
+    ``ends`` (P × n × 3): a triangle's (``solid``), or a polygon edge's in its plane; ±the
+    plane's normal for a flat plate's two faces (the facets −1)."""
+    edges = facets[facets[:, 0] >= 0]
+    a, b, c = ends[:, edges[:, 0]], ends[:, edges[:, 1]], ends[:, edges[:, 2]]
+    plane = np.cross(b - a, c - a)
+    normal = plane if solid else np.cross(b - a, plane[:, :1])  # (a polygon: its plane from the first edge)
+    outward = np.sign(np.einsum("pfk,pfk->pf", normal, a - ends.mean(axis=1)[:, None, :]))
+    normal = normal * (outward / np.linalg.norm(normal, axis=2))[..., None]
+    if len(facets) > len(edges):
+        face = plane[:, 0] / np.linalg.norm(plane[:, 0], axis=1, keepdims=True)
+        normal = np.concatenate([normal, face[:, None, :], -face[:, None, :]], axis=1)
+    return normal
+
+
+def platform_margins(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Per pose, how clear of the platform every cable leaves it: for cable i the largest
+    n_f·d_i over the facets f holding its attachment (n_f their outward normals, d_i the unit
+    direction from the attachment to its exit), the least over the cables (dimensionless, a
+    cosine). ≥ 0: no cable runs into the platform (the convex hull of its attachments; a
+    convex body's span from a boundary point enters it iff it starts inside the hull's
+    tangent cone there); < 0: one does; −1 for a cable attached inside the hull; +inf for a
+    platform with no extent (the facets from the first pose: a rigid motion keeps them)."""
+    found = platform_facets(starts[0], ends[0])
+    if found is None:
+        return np.full(len(ends), np.inf)
+    facets, holds, solid = found
+    normals = _facet_normals(ends, facets, solid)
+    direction = starts - ends
+    direction /= np.linalg.norm(direction, axis=2, keepdims=True)
+    along = np.where(holds[None], np.einsum("pfk,pnk->pnf", normals, direction), -np.inf)
+    return np.maximum(along.max(axis=2), -1.0).min(axis=1)
+
+
 def _segment_distance(p1, q1, p2, q2) -> np.ndarray:
     """Closest distance of segments p1q1 and p2q2, one per row (Ericson, Real-Time Collision
     Detection, 5.1.9), vectorised."""
@@ -191,6 +264,7 @@ def evaluate(robot, poses: np.ndarray, criteria: tuple[str, ...] = CRITERIA, wre
                 out.update(part_margins(robot, A, G, tensions))
     if "interference" in criteria:
         starts, ends = robot.cable_segments(poses)
-        distance = segment_distances(starts, ends)
-        out["interference_free"], out["cable_distance"] = distance > clearance, distance
+        distance, platform = segment_distances(starts, ends), platform_margins(starts, ends)
+        out["interference_free"] = (distance > clearance) & (platform >= 0.0)
+        out["cable_distance"], out["platform_margin"] = distance, platform
     return out

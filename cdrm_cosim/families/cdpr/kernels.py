@@ -73,6 +73,39 @@ def frame_into(q, motion, position, rotation, tmat):
 
 
 @njit(**_JIT)
+def _span(position, rotation, exits, attachments, axes, radii, i):
+    """Cable i's free span at the platform frame (P, R): (ρ_i = R b_i, B_i = P + ρ_i, its start
+    E_i — D_i for an eyelet, the tangent point T_i for a pulley, NaN when none — and the wrap
+    r_i β_i, m)."""
+    b = attachments[i]
+    r0 = rotation[0, 0] * b[0] + rotation[0, 1] * b[1] + rotation[0, 2] * b[2]
+    r1 = rotation[1, 0] * b[0] + rotation[1, 1] * b[1] + rotation[1, 2] * b[2]
+    r2 = rotation[2, 0] * b[0] + rotation[2, 1] * b[1] + rotation[2, 2] * b[2]
+    point = (position[0] + r0, position[1] + r1, position[2] + r2)
+    wrap = 0.0
+    e0, e1, e2 = exits[i, 0], exits[i, 1], exits[i, 2]
+    if radii[i] > 0.0:
+        e0, e1, e2, beta, straight = _pulley_exit(exits[i], axes[i], radii[i], point)
+        if straight < 0.0:
+            e0 = math.nan
+        wrap = radii[i] * beta
+    return (r0, r1, r2), point, (e0, e1, e2), wrap
+
+
+@njit(**_JIT)
+def cable_segments_into(poses, motion, exits, attachments, axes, radii, starts, ends):
+    """Every cable's free span E_i → B_i at every pose (``poses`` P × n_dof; ``starts``,
+    ``ends``: P × n × 3, m, world)."""
+    position, rotation, tmat = np.empty(3), np.empty((3, 3)), np.eye(3)
+    for p in range(poses.shape[0]):
+        frame_into(poses[p], motion, position, rotation, tmat)
+        for i in range(exits.shape[0]):
+            _arm, point, start, _wrap = _span(position, rotation, exits, attachments, axes, radii, i)
+            for k in range(3):
+                starts[p, i, k], ends[p, i, k] = start[k], point[k]
+
+
+@njit(**_JIT)
 def cable_geometry_into(position, rotation, exits, attachments, axes, radii, lengths, units, arms):
     """For each cable i at the platform frame (P = ``position``, R = ``rotation``):
 
@@ -81,18 +114,7 @@ def cable_geometry_into(position, rotation, exits, attachments, axes, radii, len
     pulley; m, counted from D_i), ``units[i]`` = u_i = (B_i − E_i)/|B_i − E_i| = ∂L_i/∂B_i,
     ``arms[i]`` = ρ_i × u_i. A cable with no tangent or of zero length gets NaN."""
     for i in range(exits.shape[0]):
-        b = attachments[i]
-        r0 = rotation[0, 0] * b[0] + rotation[0, 1] * b[1] + rotation[0, 2] * b[2]
-        r1 = rotation[1, 0] * b[0] + rotation[1, 1] * b[1] + rotation[1, 2] * b[2]
-        r2 = rotation[2, 0] * b[0] + rotation[2, 1] * b[1] + rotation[2, 2] * b[2]
-        point = (position[0] + r0, position[1] + r1, position[2] + r2)
-        wrap = 0.0
-        e0, e1, e2 = exits[i, 0], exits[i, 1], exits[i, 2]
-        if radii[i] > 0.0:
-            e0, e1, e2, beta, straight = _pulley_exit(exits[i], axes[i], radii[i], point)
-            if straight < 0.0:
-                e0 = math.nan
-            wrap = radii[i] * beta
+        (r0, r1, r2), point, (e0, e1, e2), wrap = _span(position, rotation, exits, attachments, axes, radii, i)
         d0, d1, d2 = point[0] - e0, point[1] - e1, point[2] - e2
         length = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         if not length > 0.0:

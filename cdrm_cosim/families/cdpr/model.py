@@ -124,6 +124,14 @@ class CdprRobot(CableRobot):
         """∂L/∂q (n_cables × n_dof); see the module docstring."""
         return self._jacobian(q)[6].copy()
 
+    def cable_segments(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every cable's free span at every pose: from its exit (the eyelet D_i, or the pulley's
+        tangent point) to its attachment B_i (P × n_cables × 3 each, m, world)."""
+        poses = np.ascontiguousarray(np.asarray(poses, dtype=float).reshape(-1, self.n_dof))
+        starts, ends = np.empty((len(poses), self.n_cables, 3)), np.empty((len(poses), self.n_cables, 3))
+        kernels.cable_segments_into(poses, *self._geometry, starts, ends)
+        return starts, ends
+
     def cable_state_into(self, q: np.ndarray, qd: np.ndarray, out: np.ndarray) -> None:
         kernels.state_into(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float),
                            *self._geometry, *self._work, out)
