@@ -66,7 +66,7 @@ SLOW_TESTS = frozenset({
     "tests/test_sweep.py::test_per_coordinate_errors_and_their_figures",
     "tests/test_sweep.py::test_resume_reruns_only_what_is_not_complete",
     "tests/test_sweep.py::test_sweep_on_a_real_scheduler_and_two_workers",
-    "tests/test_workspace.py::test_verdicts_agree_with_linprog",
+    "tests/test_workspace.py::test_verdicts_agree_with_linprog_10000",
 })
 
 
@@ -74,7 +74,6 @@ SLOW_TESTS = frozenset({
 SLOW_FILES = frozenset({
     "tests/test_figure_properties.py",
     "tests/test_cdpr_workspace_experiments.py",
-    "tests/test_workspace.py",
 })
 
 
