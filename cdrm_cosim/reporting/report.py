@@ -453,13 +453,10 @@ def _figure_grouped(run: _Run, key: str, quantity: str, title: str, path: Path,
     horizontal lines of their own dash pattern where they lie near the data (else named in the
     legend as off scale, so that the data set the y range); each loop's own θ̂-converged line
     only on loops with θ̂."""
-    loops = [loop for loop in run.report["loops"] if loop.get(key)]
+    loops, columns, names = _loops_recording(run, key)
     if not loops:
         return False
     table = run.table
-    signals = [loop[key] if isinstance(loop[key], list) else [loop[key]] for loop in loops]
-    columns = [[c for s in sigs for c in _columns(table, s)] for sigs in signals]
-    names = [[n for s in sigs for n in run.names(s, loop["joint"])] for sigs, loop in zip(signals, loops)]
     fixed = run.report.get("converged") is not None
     fig, axes = F.figure(1, len(loops), width=5.0 * len(loops) + 0.6, row_height=3.6, legend_room=2.6,
                          sharey=True)
@@ -500,17 +497,23 @@ def _figure_grouped(run: _Run, key: str, quantity: str, title: str, path: Path,
     return True
 
 
+def _loops_recording(run: _Run, key: str) -> tuple[list[dict], list[list[str]], list[list[str]]]:
+    """The loops of the report that record ``key``, each one's columns of it and their names."""
+    loops = [loop for loop in run.report["loops"] if loop.get(key)]
+    signals = [loop[key] if isinstance(loop[key], list) else [loop[key]] for loop in loops]
+    columns = [[c for s in sigs for c in _columns(run.table, s)] for sigs in signals]
+    names = [[n for s in sigs for n in run.names(s, loop["joint"])] for sigs, loop in zip(signals, loops)]
+    return loops, columns, names
+
+
 def _figure_estimate_rows(run: _Run, key: str, title: str, path: Path, converged: dict) -> bool:
     """Estimates without a layout (the KNTU's â, b̂): a row per estimate, a column per loop that
     records ``key``, each panel's y range its own, so that every estimate's change shows; each
     loop's θ̂-converged times marked."""
-    loops = [loop for loop in run.report["loops"] if loop.get(key)]
+    loops, columns, names = _loops_recording(run, key)
     if not loops:
         return False
     table = run.table
-    signals = [loop[key] if isinstance(loop[key], list) else [loop[key]] for loop in loops]
-    columns = [[c for s in sigs for c in _columns(table, s)] for sigs in signals]
-    names = [[n for s in sigs for n in run.names(s, loop["joint"])] for sigs, loop in zip(signals, loops)]
     rows = max(len(c) for c in columns)
     width = 4.6 * len(loops) + 0.8
     fig, axes = F.figure(rows, len(loops), width=width, row_height=1.25, legend_room=0.3)
