@@ -186,7 +186,8 @@ def platform_facets(starts: np.ndarray, ends: np.ndarray) -> tuple[np.ndarray, n
         facets = np.array([[a, b, third] for a, b in edges])
     normals = _facet_normals(ends[None], facets, rank == 3)[0]
     holds = np.abs(np.einsum("fk,nfk->nf", normals, ends[:, None, :] - ends[facets[:, 0]][None])) < _ON_FACET * size
-    in_the_robot_s_plane = float(np.abs((starts - centre) @ basis[2]).max()) <= _ON_FACET * size * len(ends)
+    # (a pulley with no tangent leaves a NaN start: the other exits decide)
+    in_the_robot_s_plane = float(np.nanmax(np.abs((starts - centre) @ basis[2]))) <= _ON_FACET * size * len(ends)
     if rank == 2 and not in_the_robot_s_plane:  # a flat plate in space: its two faces hold every attachment
         holds = np.concatenate([holds, np.ones((len(ends), 2), dtype=bool)], axis=1)
         facets = np.concatenate([facets, np.full((2, 3), -1)])
