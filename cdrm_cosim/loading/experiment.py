@@ -255,14 +255,13 @@ def _parse_signal(text: str, path: Path, key: str) -> tuple[str, str]:
 def _recorded(text: str, path: Path, key: str, blocks: dict[str, Block], resolve) -> Recorded:
     """One ``[outputs] signals`` entry: ``"label.port"``, or ``"label.port as label.name"``."""
     renamed = _RENAMED.match(text)
-    label, port = _parse_signal(renamed.group("signal") if renamed else text, path, key)
-    block, resolved = resolve(label, port, "output", key)
-    if block not in blocks or resolved not in blocks[block].outputs:
-        raise ConfigError(path, key, f"no output {renamed.group('signal') if renamed else text!r}")
-    if renamed is None:
-        return Recorded(block, resolved, label, port)
-    new_label, name = _parse_signal(renamed.group("name"), path, key)
-    return Recorded(block, resolved, new_label, name)
+    signal = renamed.group("signal") if renamed else text
+    label, port = _parse_signal(signal, path, key)
+    block, _port = resolve(label, port, "output", key)  # (a plant's label: the block giving the port)
+    if block not in blocks or port not in blocks[block].outputs:
+        raise ConfigError(path, key, f"no output {signal!r}")
+    shown_label, name = _parse_signal(renamed.group("name"), path, key) if renamed else (label, port)
+    return Recorded(block, port, shown_label, name)
 
 
 def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
