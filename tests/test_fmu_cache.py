@@ -164,10 +164,10 @@ def test_validate_never_writes_into_the_fmu_cache(tmp_path):
     experiment = tmp_path / "probe.toml"
     experiment.write_text('[experiment]\nname = "probe"\nduration = 0.01\n'
                           f'[plant]\nrobot = "{robot}"\nfidelity = "ideal-cable"\nperiod = 0.001\n')
-    before = sorted(p.name for p in FMU_DIR.iterdir()) if FMU_DIR.exists() else []
     assert cli.main(["validate", str(experiment)]) == 0
-    after = sorted(p.name for p in FMU_DIR.iterdir()) if FMU_DIR.exists() else []
-    assert after == before
+    # Other tests running alongside may build their own entries; this robot's name is ours.
+    entries = sorted(p.name for p in FMU_DIR.iterdir()) if FMU_DIR.exists() else []
+    assert [name for name in entries if name.startswith("lcdr_probe")] == []
 
 
 def test_another_compiler_builds_into_another_entry(tmp_path, monkeypatch):
