@@ -23,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--lp-poses", type=int, default=300, help="poses of each linprog baseline (default 300)")
     parser.add_argument("--grid", type=int, default=100, help="points per axis of the KNTU Dask grid (default 100: 10^6 poses)")
     parser.add_argument("--workers", default="1,2", help="Dask worker counts (default 1,2)")
+    parser.add_argument("--repeats", type=int, default=5, help="Dask grid analyses per worker count, best kept (default 5)")
 
 
 def _rate(count: int, call) -> float:
@@ -35,6 +36,7 @@ def run(args: argparse.Namespace) -> list[dict]:
     from scipy.optimize import linprog
 
     from cdrm_cosim.family import load_model
+    from cdrm_cosim.running.dask_cluster import dask_client
     from cdrm_cosim.workspaces import kernels
     from cdrm_cosim.workspaces.analysis import WrenchSet, capacity_margins, evaluate
     from cdrm_cosim.workspaces.engine import analyse
@@ -105,8 +107,14 @@ def run(args: argparse.Namespace) -> list[dict]:
     criteria = ("wrench-closure", "wrench-feasible")
     rates = {}
     for workers in (int(w) for w in args.workers.split(",")):
-        _columns, dispatch = analyse(str(kntu.source), grid_poses, criteria, WrenchSet(5.0, 0.5), workers=workers)
-        rates[workers] = dispatch["poses_per_s"]
+        client, cluster = dask_client(workers, None)
+        try:  # the best of --repeats analyses on one cluster (its start-up not counted)
+            rates[workers] = max(analyse(str(kntu.source), grid_poses, criteria, WrenchSet(5.0, 0.5),
+                                         scheduler=cluster.scheduler_address)[1]["poses_per_s"]
+                                 for _ in range(args.repeats))
+        finally:
+            client.close()
+            cluster.close()
         first = rates[min(rates)]
         row(f"kntu {len(grid_poses)}-pose grid, closure + feasible, {workers} Dask worker(s)", rates[workers],
             ratio_to_fewest=rates[workers] / first)

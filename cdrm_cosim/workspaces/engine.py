@@ -11,8 +11,12 @@ import numpy as np
 
 from cdrm_cosim.workspaces.analysis import CLEARANCE, WrenchSet, evaluate
 
-#: poses per chunk (the unit of progress and of dispatch)
+#: poses per chunk in this process (the unit of progress)
 CHUNK = 50_000
+#: poses per chunk on Dask (the unit of progress and of dispatch): each task costs the client
+#: about 4 ms of CPU, which on a small machine it takes from the workers, so a task carries
+#: twice as many poses (docs/workspace.md, "Speed")
+DASK_CHUNK = 100_000
 
 
 def evaluate_chunk(robot: str, poses: np.ndarray, criteria: tuple[str, ...], wrench_set: WrenchSet,
@@ -28,7 +32,8 @@ def analyse(robot: str, poses: np.ndarray, criteria: tuple[str, ...], wrench_set
             progress: Callable[[int, int], None] | None = None) -> tuple[dict[str, np.ndarray], dict]:
     """(columns of every pose, dispatch facts) for the robot named or at ``robot``; serial
     here unless ``workers`` or ``scheduler`` is given; ``progress(done, total)`` after each chunk."""
-    starts = list(range(0, len(poses), CHUNK))
+    chunk = CHUNK if workers is None and scheduler is None else DASK_CHUNK
+    starts = list(range(0, len(poses), chunk))
     parts: dict[int, dict[str, np.ndarray]] = {}
     started = time.perf_counter()
     dispatch: dict = {"poses": len(poses), "chunks": len(starts)}
@@ -37,7 +42,7 @@ def analyse(robot: str, poses: np.ndarray, criteria: tuple[str, ...], wrench_set
         started = time.perf_counter()
         done = 0
         for start in starts:
-            parts[start] = evaluate_chunk(robot, poses[start:start + CHUNK], criteria, wrench_set, clearance)
+            parts[start] = evaluate_chunk(robot, poses[start:start + chunk], criteria, wrench_set, clearance)
             done += len(parts[start][next(iter(parts[start]))])
             if progress is not None:
                 progress(done, len(poses))
@@ -51,13 +56,13 @@ def analyse(robot: str, poses: np.ndarray, criteria: tuple[str, ...], wrench_set
             client.run(evaluate_chunk, robot, poses[:1], criteria, wrench_set, clearance)  # warm every worker
             dispatch["workers"] = len(client.scheduler_info()["workers"])
             started = time.perf_counter()
-            futures = {client.submit(evaluate_chunk, robot, poses[start:start + CHUNK], criteria, wrench_set, clearance,
+            futures = {client.submit(evaluate_chunk, robot, poses[start:start + chunk], criteria, wrench_set, clearance,
                                      pure=False): start for start in starts}
             done = 0
             for future in as_completed(futures):
                 start = futures[future]
                 parts[start] = future.result()
-                done += min(CHUNK, len(poses) - start)
+                done += min(chunk, len(poses) - start)
                 if progress is not None:
                     progress(done, len(poses))
         finally:
