@@ -45,7 +45,9 @@ from numba import njit
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.compiled import CompiledStep
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
+from cdrm_cosim.cable.daqp_native import warm_lp_step
 from cdrm_cosim.cable.protocol import CableRobot
+from cdrm_cosim.cable.warm_lp import WarmTensionLP
 from cdrm_cosim.family import check_model
 from plant_models.datafiles import ParameterError
 
@@ -114,16 +116,24 @@ class TensionAllocator(PythonBlock):
                                                    outputs["failed_cable"]))
         self._allocation = self._compiled_allocation()
 
-    def _compiled_allocation(self) -> CompiledStep | None:
-        """This step's allocation as a kernel writing the tensions and ``self._status`` (0
-        feasible), when the robot has one for the method (a subclass with other inputs gives its
-        own); None: :meth:`_allocate_step` in Python."""
-        kernel = self.robot.allocation_kernel(self._method, self.params.friction)
-        if kernel is None:
+    def _compiled_allocation(self) -> tuple[CompiledStep, ...] | None:
+        """This step's allocation as kernels writing the tensions and ``self._status`` (0
+        feasible): the robot's kernel for the method (a subclass with other inputs gives its
+        own), or for ``"lp"`` the robot's structure kernel and the warm LP's step
+        (:class:`~cdrm_cosim.cable.warm_lp.WarmTensionLP`); None: :meth:`_allocate_step` in Python."""
+        robot, inputs = self.robot, self.inputs  # final here: the orchestrator has aliased the connected inputs
+        kernel = robot.allocation_kernel(self._method, self.params.friction)
+        if kernel is not None:
+            return (CompiledStep(kernel[0], (inputs["q"], inputs["qd"], inputs["tau"], *kernel[1], self._tension,
+                                             self._status)),)
+        structure = robot.structure_kernel() if self._method == "lp" else None
+        if structure is None:
             return None
-        inputs = self.inputs  # final here: the orchestrator has aliased the connected inputs
-        return CompiledStep(kernel[0], (inputs["q"], inputs["qd"], inputs["tau"], *kernel[1], self._tension,
-                                        self._status))
+        matrix = np.empty((robot.n_wrench, robot.n_cables))
+        solver = WarmTensionLP(robot.n_wrench, robot.n_cables, *robot.tension_bounds())
+        return (CompiledStep(structure[0], (inputs["q"], *structure[1], matrix)),
+                CompiledStep(warm_lp_step, solver.kernel_arguments(matrix, inputs["tau"], self._tension, self._status),
+                             status=True, failed=solver.raise_error))
 
     @property
     def count(self) -> int:
@@ -139,12 +149,15 @@ class TensionAllocator(PythonBlock):
         if self._allocation is None:
             self._status[0] = self._allocate_step(self._tension)
         else:
-            self._allocation.kernel(*self._allocation.args)
+            for allocation in self._allocation:
+                failure = allocation.kernel(*allocation.args)
+                if allocation.status and failure:
+                    allocation.failed(failure, t, dt)
         self._policy.kernel(*self._policy.args)
 
     def compiled_step(self) -> tuple[CompiledStep, ...] | None:
-        """The allocation's kernel and the policy's, when the robot has a kernel for the method."""
-        return None if self._allocation is None else (self._allocation, self._policy)
+        """The allocation's kernels and the policy's, when the robot has kernels for the method."""
+        return None if self._allocation is None else (*self._allocation, self._policy)
 
 
 @njit(cache=True, fastmath=False, error_model="numpy")

@@ -15,15 +15,20 @@ place every step, and the solve starts from the previous step's active set, so a
 a few dual active-set iterations (on the LCDR, 9 cables: 5-8 µs median including Python overhead,
 against ~1.4 ms for ``linprog``). DAQP solves an LP (singular Hessian) by proximal-point
 iterations (setting ``eps_prox`` > 0); its final iterate is the solution of the optimal
-active set's equality system, i.e. the vertex HiGHS finds, to rounding.
+active set's equality system, i.e. the vertex HiGHS finds, to rounding. The per-step update
+and solve are a numba kernel calling DAQP's C functions (:mod:`~cdrm_cosim.cable.daqp_native`,
+:meth:`WarmTensionLP.kernel_arguments`), so a compiled tick loop runs them without Python.
 """
 
 from __future__ import annotations
+
+import ctypes
 
 import daqp
 import numpy as np
 
 from cdrm_cosim.cable.bounds import per_cable
+from cdrm_cosim.cable.daqp_native import FAILED, SET_UP, NativeWorkspace, warm_lp_step
 
 #: DAQP exit flag of an optimal solve
 _DAQP_OPTIMAL = 1
@@ -41,7 +46,9 @@ class WarmTensionLP:
 
     One instance per allocation stream (one controller block): it holds the DAQP workspace,
     whose active set after a solve is the next solve's starting point. The first call sets
-    the workspace up; each later call updates A and w in place.
+    the workspace up; each later call updates A and w in place. Both :meth:`solve_into` (from
+    Python) and a compiled loop (:meth:`kernel_arguments`) run the step as
+    :func:`~cdrm_cosim.cable.daqp_native.warm_lp_step`.
 
     **Infeasible steps.** When DAQP reports the LP infeasible (or fails otherwise: cycling,
     iteration limit), ``tension_out`` receives the bounded least-squares fit of the force,
@@ -74,21 +81,47 @@ class WarmTensionLP:
         self.n_dof, self.n_cables = n_dof, n_cables
         #: the bounds (n_cables, N)
         self.t_min, self.t_max = low, high
-        self._settings = {"eps_prox": float(prox), "iter_limit": int(iteration_limit)}
         m = n_cables + n_dof
-        self._structure = np.zeros((n_dof, n_cables))  # C-contiguous: DAQP takes it without a copy
+        self._structure = np.zeros((n_dof, n_cables))  # C-contiguous: DAQP reads it in place
         self._upper = np.empty(m)
         self._lower = np.empty(m)
         self._upper[:n_cables], self._lower[:n_cables] = self.t_max, self.t_min
         #: the active set a new workspace starts from: the equality rows, then the last optimal one
         self._sense_good = np.zeros(m, dtype=np.intc)
         self._sense_good[n_cables:] = _ACTIVE | _IMMUTABLE  # 5: equality rows
-        self._multipliers: np.ndarray | None = None  # DAQP's multipliers of the last optimal solve
-        self._cost = np.ones(n_cables)
-        self._model: daqp.Model | None = None
-        #: DAQP's exit flag and iteration count of the last LP solve (diagnostics)
-        self.last_exitflag = 0
-        self.last_iterations = 0
+        self._native = NativeWorkspace(self._structure, np.ones(n_cables), self._upper, self._lower,
+                                       prox, iteration_limit)
+        self._callback = _CALLBACK(self._on_request)  # kept alive with this object
+        self._error: BaseException | None = None
+        self._status = np.zeros(1, dtype=np.int64)
+        self._outputs = (np.empty(n_cables), self._status)  # where a failed step writes: set per use
+
+    @property
+    def last_exitflag(self) -> int:
+        """DAQP's exit flag of the last LP solve (diagnostics)."""
+        return self._native.exitflag
+
+    @property
+    def last_iterations(self) -> int:
+        """DAQP's iteration count of the last LP solve (diagnostics)."""
+        return self._native.iterations
+
+    def kernel_arguments(self, structure: np.ndarray, force: np.ndarray, tension_out: np.ndarray,
+                         status: np.ndarray) -> tuple:
+        """The arguments of :func:`~cdrm_cosim.cable.daqp_native.warm_lp_step` for a compiled
+        step reading A from ``structure`` and w from ``force`` and writing the tensions into
+        ``tension_out`` and the outcome (see :meth:`solve_into`) into ``status[0]``; the
+        kernel's nonzero return: :meth:`raise_error`."""
+        self._outputs = (tension_out, status)
+        native = self._native
+        return (structure, force, self._structure, self._upper, self._lower, native.addresses, native.needs_setup,
+                native.solution, native.multipliers, native.last_optimal_multipliers,
+                ctypes.cast(self._callback, ctypes.c_void_p).value, tension_out, status)
+
+    def raise_error(self, *_ignored) -> None:
+        """Raise what the kernel's call back raised (a failed DAQP setup)."""
+        error, self._error = self._error, None
+        raise error
 
     def solve_into(self, structure: np.ndarray, force: np.ndarray, tension_out: np.ndarray) -> int:
         """Allocate tensions for one step.
@@ -103,41 +136,38 @@ class WarmTensionLP:
             ``SOLVER_FAILURE`` (2): t is the bounded least-squares fit described in the class
             docstring (bounds hold, A·t ≠ w in general).
         """
-        n = self.n_cables
-        np.copyto(self._structure, structure)
-        self._upper[n:] = force
-        self._lower[n:] = force
-        model = self._model
-        if model is None:  # first call, or the first after a failed solve
-            model = daqp.Model()
-            model.settings = self._settings  # before setup: the LP's proximal regularisation
-            flag, _ = model.setup(np.zeros((n, n)), self._cost, self._structure, self._upper, self._lower,
-                                  self._sense_good.copy())
-            if flag < 0:
-                raise RuntimeError(f"DAQP setup failed (exit flag {flag})")
-            self._model = model
-        else:
-            model.update(A=self._structure, bupper=self._upper, blower=self._lower)
-        x, _, flag, info = model.solve()
-        self.last_exitflag, self.last_iterations = flag, info["iterations"]
-        if flag == _DAQP_OPTIMAL:
-            tension_out[:] = x
-            self._multipliers = info["lam"]  # a fresh array; its active set is decoded only when needed
-            return OPTIMAL
-        self._remember_active_set()  # the next call rebuilds the workspace from it
-        self._least_squares_into(tension_out)
-        return INFEASIBLE if flag == _DAQP_INFEASIBLE else SOLVER_FAILURE
+        arguments = self.kernel_arguments(np.ascontiguousarray(structure, dtype=float),
+                                          np.ascontiguousarray(force, dtype=float), tension_out, self._status)
+        if warm_lp_step(*arguments):
+            self.raise_error()
+        return int(self._status[0])
+
+    def _on_request(self, request: float, _unused: float) -> int:
+        """The kernel's call back: set the workspace up (``SET_UP``), or after a failed solve
+        (``FAILED``) write the fallback and its status; 0, or 1 after it raised."""
+        try:
+            if request == SET_UP:
+                self._native.set_up(self._sense_good)
+            else:
+                assert request == FAILED
+                tension_out, status = self._outputs
+                flag = self._native.exitflag
+                self._remember_active_set()  # the next call rebuilds the workspace from it
+                self._least_squares_into(tension_out)
+                status[0] = INFEASIBLE if flag == _DAQP_INFEASIBLE else SOLVER_FAILURE
+        except BaseException as error:  # noqa: BLE001 (raised again by raise_error)
+            self._error = error
+            return 1
+        return 0
 
     def _remember_active_set(self) -> None:
         """Decode the last optimal active set into the sense flags of the next setup (a bound is
         active where its multiplier is nonzero, the lower one where it is negative; the equality
-        rows stay) and drop the failed workspace."""
-        n, multipliers = self.n_cables, self._multipliers
-        if multipliers is not None:
-            bounds = multipliers[:n]
-            self._sense_good[:n] = np.where(bounds < 0.0, _ACTIVE | _LOWER, np.where(bounds > 0.0, _ACTIVE, 0))
-            self._multipliers = None  # decoded; a second failure in a row keeps this active set
-        self._model = None
+        rows stay; before any optimal solve the multipliers are zero: no bound active) and drop
+        the failed workspace."""
+        bounds = self._native.last_optimal_multipliers[:self.n_cables]
+        self._sense_good[:self.n_cables] = np.where(bounds < 0.0, _ACTIVE | _LOWER, np.where(bounds > 0.0, _ACTIVE, 0))
+        self._native.release()
 
     def _least_squares_into(self, tension_out: np.ndarray) -> None:
         """argmin |A t − w|² over the bounds (A, w: the data of the last call) into ``tension_out``."""
@@ -155,3 +185,7 @@ class WarmTensionLP:
             tension_out[:] = x
         else:  # should not happen for a convex box-constrained QP; keep the output in bounds
             np.clip(np.linalg.lstsq(structure, force, rcond=None)[0], self.t_min, self.t_max, out=tension_out)
+
+
+#: the C prototype of the kernel's call back: int(double request, double unused)
+_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double, ctypes.c_double)

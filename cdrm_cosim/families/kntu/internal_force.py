@@ -56,9 +56,9 @@ class KntuInternalForce(TensionAllocator):
             Port("b_hat", 5, "m,m,m,m2,m2", "kinematic parameter estimate (x_A, y_A, R_B, x_A R_B, y_A R_B)"),
         ), self.output_ports_of(robot) + (Port("internal", 4, "N", "internal forces Q in the null space of Ĵᵀ"),)
 
-    def _compiled_allocation(self) -> CompiledStep:
+    def _compiled_allocation(self) -> tuple[CompiledStep]:
         """Ĵᵀ and the closed form in one kernel (:func:`~cdrm_cosim.families.kntu.kernels.internal_force_into`)."""
         inputs, robot = self.inputs, self.robot  # final here: the orchestrator has aliased the connected inputs
-        return CompiledStep(kernels.internal_force_into, (
+        return (CompiledStep(kernels.internal_force_into, (
             inputs["wrench"], inputs["x"], inputs["cable_length"], inputs["b_hat"], robot.geometry_rows,
-            *robot.tension_bounds(), self._jacobian_t, self.outputs["tension"], self.outputs["internal"], self._status))
+            *robot.tension_bounds(), self._jacobian_t, self.outputs["tension"], self.outputs["internal"], self._status)),)

@@ -96,6 +96,11 @@ class LcdrRobot(CableRobot):
                                self._units, out)
         return out
 
+    def structure_kernel(self):
+        """``kernels.structure_into`` with the anchors, the attachments and work arrays of its own."""
+        return kernels.structure_into, (self.anchors, self.attachments, np.empty(self.n_cables),
+                                        np.empty((self.n_cables, 3)))
+
     def cable_segments(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Anchor A_i to attachment X + c_i of every cable at every pose (P × 9 × 3 each, m)."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 3)
