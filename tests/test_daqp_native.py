@@ -76,3 +76,28 @@ def test_another_daqp_release_is_refused_with_the_version_to_install(monkeypatch
     monkeypatch.setattr(daqp_native, "LAYOUT_VERSION", "0.0.1")
     with pytest.raises(RuntimeError, match=r"daqp 0\.11\.0 is installed.*pip install daqp==0\.0\.1"):
         WarmTensionLP(6, 9, 5.0, 200.0)
+
+
+@pytest.mark.parametrize("robot, poses", [("lcdr", ([-0.2, -0.2, -0.5], [0.2, 0.2, -0.3])),
+                                          ("cdpr_planar4", ([-0.1, -0.1, -0.2], [0.1, 0.1, 0.2]))])
+def test_the_allocator_block_runs_the_lp_compiled_as_the_robot_s_python_step(robot, poses, rng):
+    """The tension allocator with ``method = "lp"``: its compiled steps (the robot's structure
+    kernel, the warm LP's kernel) give the robot's Python allocation step's tensions (the model's
+    ``structure_matrix`` and a WarmTensionLP of its own), bit for bit, step after step."""
+    from cdrm_cosim.cable.allocator import TensionAllocator
+    from cdrm_cosim.family import load_model
+
+    model = load_model(robot)
+    block = TensionAllocator("allocator", 1_000_000, TensionAllocator.Parameters(robot=robot, method="lp"))
+    block.initialize(0.0)
+    assert block.compiled_step() is not None
+    python_step, expected = model.allocation_step("lp"), np.empty(model.n_cables)
+    low, high = (np.array(bound) for bound in poses)
+    for _ in range(40):
+        q = rng.uniform(low, high)
+        wrench = model.structure_matrix(q) @ rng.uniform(*model.tension_bounds())  # feasible by construction
+        block.inputs["q"][:], block.inputs["tau"][:] = q, wrench
+        block.step(0.0, 1e-3)
+        status = python_step(q, np.zeros_like(q), wrench, True, expected)
+        assert status == 0 and block.outputs["infeasible"][0] == 0
+        assert block.outputs["tension"].tobytes() == expected.tobytes()

@@ -191,8 +191,7 @@ class CableRobot(ABC):
         """The structure matrix as a numba kernel and its model arguments, ``kernel(q,
         *arguments, out)`` writing :meth:`structure_matrix` at q into ``out`` (n_wrench ×
         n_cables), for robots whose structure matrix does not depend on the velocity (no cable
-        friction): the warm LP's compiled step reads it. The arguments are the caller's own
-        (work arrays included). None (the default): no such kernel."""
+        friction): the warm LP's compiled step reads it. None (the default): no such kernel."""
         return None
 
     def allocation_kernel(self, method: str, friction: bool = True) -> tuple[Callable, tuple] | None:

@@ -147,6 +147,11 @@ class CdprRobot(CableRobot):
         kernels.structure_into(np.ascontiguousarray(q, dtype=float), *self._geometry, *self._work, out)
         return out
 
+    def structure_kernel(self):
+        """``kernels.structure_into`` with the geometry and the model's work arrays (their pose
+        memo shared with its other kernels, as :meth:`allocation_kernel`'s)."""
+        return kernels.structure_into, (*self._geometry, *self._work)
+
     def platform_wrench(self, q, qd, qdd, payload: float = 0.0) -> np.ndarray:
         """Newton–Euler: the wrench (F, M_P) (N, N·m about P, world) the cables must apply for
         the motion, with a point ``payload`` (kg) at the centre of mass
