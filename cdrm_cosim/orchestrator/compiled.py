@@ -57,7 +57,7 @@ _DRIVERS: dict[tuple, Callable] = {}
 class RecordingObserver(Protocol):
     """An observer the compiled loop can serve: the arrays it reads, the ticks at which it
     reads them and how it takes the values read for it (one row per such tick, its arrays'
-    values side by side)."""
+    values side by side; ``record_rows`` copies what it keeps: the loop reuses that memory)."""
 
     def recorded_arrays(self) -> list[np.ndarray]: ...
 
@@ -304,6 +304,8 @@ class CompiledTicks:
         self._plans = plans
         self._observers = list(observers)
         self._loops: dict[tuple, _Loop | None] = {}
+        self._tick_indices = np.zeros(0, dtype=np.int64)  # 0, 1, 2 …: grown as needed
+        self._buffers: dict[int, np.ndarray] = {}  # the recorded values of one call, by row width: reused
         self.usable = self._phases <= MAX_PHASES and all(
             callable(getattr(o, name, None)) for o in self._observers
             for name in ("recorded_arrays", "records_at", "record_rows"))
@@ -320,24 +322,38 @@ class CompiledTicks:
             return 0, None
         times = np.arange(t_ns, t_ns + ticks * self._tick, self._tick, dtype=np.int64)
         masks = [observer.records_at(times) for observer in self._observers]
-        if not masks:
-            recorded = np.zeros(0, dtype=np.int64)
-        else:
-            recorded = np.flatnonzero(masks[0] if len(masks) == 1 else np.logical_or.reduce(masks))
-        buffer = np.empty((recorded.size, loop.width))
+        wanted = (masks[0] if len(masks) == 1 else np.logical_or.reduce(masks)) if masks else None
+        every = wanted is not None and bool(wanted.all())  # (the common case: a row at every tick)
+        recorded = self._ticks(ticks) if every else np.flatnonzero(wanted) if masks else self._ticks(0)
+        buffer = self._buffer(recorded.size, loop.width)
         done, failed, status, rows = loop.call(ticks, (t_ns // self._tick) % self._phases, t_ns, recorded, buffer)
         ticks_recorded = recorded[:rows]
+        times_recorded = times[:rows] if every else times[ticks_recorded]
         for observer, mask, (start, stop) in zip(self._observers, masks, loop.columns):
-            mine = mask[ticks_recorded]
+            mine = mask[:rows] if every else mask[ticks_recorded]
             if mine.all():
-                observer.record_rows(times[ticks_recorded], buffer[:rows, start:stop])
+                observer.record_rows(times_recorded, buffer[:rows, start:stop])
             else:
-                observer.record_rows(times[ticks_recorded[mine]], buffer[:rows][mine, start:stop])
+                observer.record_rows(times_recorded[mine], buffer[:rows][mine, start:stop])
         if failed < 0:
             return int(done), None
         step, dt = loop.failures[failed]
         t = int(times[done]) * 1e-9
         return int(done), lambda: step.failed(int(status), t, dt)
+
+    def _ticks(self, count: int) -> np.ndarray:
+        """0 … count − 1 (a view of one array kept for the next calls)."""
+        if self._tick_indices.size < count:
+            self._tick_indices = np.arange(max(count, 2 * self._tick_indices.size), dtype=np.int64)
+        return self._tick_indices[:count]
+
+    def _buffer(self, rows: int, width: int) -> np.ndarray:
+        """A (rows × width) array for one call's recorded values, reused by the next calls (the
+        observers copy what they are handed): no fresh memory to fault in at every call."""
+        kept = self._buffers.get(width)
+        if kept is None or kept.shape[0] < rows:
+            kept = self._buffers[width] = np.empty((max(rows, 2 * (0 if kept is None else kept.shape[0])), width))
+        return kept[:rows]
 
     def prepare(self) -> None:
         """Translate and load the loop of the blocks' present compiled steps now (numba's
