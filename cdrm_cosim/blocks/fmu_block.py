@@ -564,7 +564,8 @@ class FmuBlock(Block):
             self._set_inputs_args = (component, self._in.references, ctypes.c_size_t(self._in.size), self._in.pointer)
             self._get_outputs_args = (component, self._out.references, ctypes.c_size_t(self._out.size), self._out.pointer)
             address = lambda function: Address(ctypes.cast(function, ctypes.c_void_p).value)  # noqa: E731
-            self._compiled = CompiledStep(_fmi2_step, (
+            kernel = _fmi2_feedthrough_step if self.feedthrough else _fmi2_step
+            self._compiled = CompiledStep(kernel, (
                 T, DT, address(functions["fmi2SetReal"]), address(functions["fmi2DoStep"]),
                 address(functions["fmi2GetReal"]), Address(component.value),
                 Address(ctypes.addressof(self._in.references)), self._in.size, self.input_buffer,
@@ -641,10 +642,11 @@ class FmuBlock(Block):
         self._step_statuses(status % 8, status // 8 % 8, status // 64, t, dt)
 
     def _step_statuses(self, set_status: int, step_status: int, get_status: int, t: float, dt: float) -> None:
-        """Raise for the first failed call of a step (set inputs, doStep, get outputs)."""
+        """Raise for the failed call of a step (set inputs, doStep, get outputs; the calls after
+        a failed one are not made, so at most one failed)."""
         self._check(set_status, "fmi2SetReal", t)
         self._step_failed(step_status, t, dt)
-        self._check(get_status, "fmi2GetReal", t + dt)
+        self._check(get_status, "fmi2GetReal", t if self.feedthrough else t + dt)
 
     def _step_general(self, t: float, dt: float) -> None:
         """One set call per FMI type of the inputs, doStep, one get call per type of the outputs."""
@@ -781,6 +783,30 @@ class FmuBlock(Block):
         }
 
 
+class FeedthroughFmuBlock(FmuBlock):
+    """An FMI 2.0 FMU whose outputs at a communication point depend on its inputs at that point
+    (declared in ``<ModelStructure><Outputs>`` dependencies), as a feed-through block: its step
+    at t sets the inputs at t, reads the outputs at t (the FMI 2.0 co-simulation state machine
+    allows fmi2SetReal and fmi2GetReal in step mode before fmi2DoStep) and then calls
+    fmi2DoStep(t, dt), which advances its state to t + dt. It runs in feed-through order within
+    a tick, like a Python block. Real ports only (the fast path)."""
+
+    feedthrough = True
+
+    def __init__(self, name: str, period_ns: int, path: Path, start_values: dict[str, float] | None = None):
+        super().__init__(name, period_ns, path, start_values)
+        if not self._all_real:
+            raise FmuLoadError(f"{self.path}: a feed-through FMU block needs an FMI 2.0 FMU with Real inputs and "
+                               f"outputs only")
+
+    def step(self, t: float, dt: float) -> None:
+        set_status = self._set_real_raw(*self._set_inputs_args) if self._in.size else 0
+        get_status = self._get_real_raw(*self._get_outputs_args) if self._out.size and set_status <= 1 else 0
+        step_status = self._do_step_raw(self._set_inputs_args[0], t, dt, 1) if set_status <= 1 and get_status <= 1 else 0
+        if set_status > 1 or step_status > 1 or get_status > 1:
+            self._step_statuses(set_status, step_status, get_status, t, dt)
+
+
 @njit(cache=True)
 def _fmi2_step(t, dt, set_real, do_step, get_real, component, in_references, n_in, inputs, out_references, n_out,
                outputs):
@@ -792,6 +818,22 @@ def _fmi2_step(t, dt, set_real, do_step, get_real, component, in_references, n_i
     get_status = 0
     if n_out and step_status <= 1:
         get_status = fmi_values_call(get_real, component, out_references, n_out, outputs.ctypes.data)
+    if set_status > 1 or step_status > 1 or get_status > 1:
+        return set_status + 8 * step_status + 64 * get_status
+    return 0
+
+
+@njit(cache=True)
+def _fmi2_feedthrough_step(t, dt, set_real, do_step, get_real, component, in_references, n_in, inputs, out_references,
+                           n_out, outputs):
+    """:meth:`FeedthroughFmuBlock.step` through the C function pointers: fmi2SetReal, fmi2GetReal
+    (the outputs at t) unless that failed, fmi2DoStep unless either failed; 0, or the statuses
+    packed as :func:`_fmi2_step` packs them."""
+    set_status = fmi_values_call(set_real, component, in_references, n_in, inputs.ctypes.data) if n_in else 0
+    get_status = 0
+    if n_out and set_status <= 1:
+        get_status = fmi_values_call(get_real, component, out_references, n_out, outputs.ctypes.data)
+    step_status = fmi_do_step_call(do_step, component, t, dt, 1) if set_status <= 1 and get_status <= 1 else 0
     if set_status > 1 or step_status > 1 or get_status > 1:
         return set_status + 8 * step_status + 64 * get_status
     return 0
