@@ -23,7 +23,7 @@ from pathlib import Path
 
 from . import fmi3
 from .csource import MAGIC_PLACEHOLDER, WRAPPER, all_sources
-from .definition import PlantDefinition
+from .definition import DISCRETE, DefinitionError, PlantDefinition
 from .model_description import GUID_PLACEHOLDER, Layout, model_description_xml
 
 #: Bumped whenever generated code changes meaning; part of the content hash.
@@ -78,6 +78,8 @@ def generate(defn: PlantDefinition, fmi_version: int = 2) -> GeneratedFMU:
     """
     if fmi_version not in FMI_VERSIONS:
         raise ValueError(f"fmi_version must be one of {FMI_VERSIONS}, got {fmi_version!r}")
+    if fmi_version == 3 and defn.integrator == DISCRETE:
+        raise DefinitionError(f"{defn.name}: a discrete definition has an FMI 2.0 form only")
     lay = Layout(defn)
     if fmi_version == 2:
         xml0 = model_description_xml(defn, lay, GUID_PLACEHOLDER, GENERATOR_VERSION)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib import resources
 
 from . import fmi3
-from .definition import PlantDefinition
+from .definition import DISCRETE, PlantDefinition
 from .integrators import ROSENBROCK, rosenbrock_c
 from .model_description import GUID_PLACEHOLDER, Layout
 
@@ -75,7 +75,10 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
     for k in "puylxs":
         w.add(f"#define FMUGEN_N{k.upper()} {n[k]}")
     w.add(f"#define FMUGEN_NVR {len(lay.scalars)} /* scalar variables (ModelVariables) */")
-    w.add(f"#define FMUGEN_P_INTERNAL_STEP {lay.internal_step_offset}")
+    if defn.integrator == DISCRETE:
+        w.add("#define FMUGEN_DISCRETE 1 /* discrete-time: fmi2DoStep applies plant_update once */")
+    else:
+        w.add(f"#define FMUGEN_P_INTERNAL_STEP {lay.internal_step_offset}")
     w.add(f"#define FMUGEN_NW {max(1, defn.workspace_size)} /* doubles of plant workspace w */")
     w.add("")
     w.add("/* ---- accessor macros (0-based element index for arrays) ---- */")
@@ -114,7 +117,7 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
     w.add(f"static const double fmugen_u_start[] = {_c_doubles(lay.starts('u'))};")
     w.add(f"static const double fmugen_x_start[] = {_c_doubles(lay.starts('x'))};")
     xnames = [s.name for s in lay.scalars if s.kind == "x"]
-    w.add("static const char *const fmugen_x_names[] = {" + ", ".join(_c_str(x) for x in xnames) + "};")
+    w.add("static const char *const fmugen_x_names[] = {" + (", ".join(_c_str(x) for x in xnames) or '""') + "};")
     w.add("static const char *const fmugen_vr_names[FMUGEN_NVR] = {")
     w.add("    " + ", ".join(_c_str(s.name) for s in lay.scalars))
     w.add("};")
@@ -131,11 +134,19 @@ def plant_header(defn: PlantDefinition, layout: Layout | None = None, guid: str 
     w.add("    {")
     w.snippet("initialize_c", defn.initialize_c)
     w.add("    }\n    return 0;\n}\n")
-    w.add("static int plant_derivatives(double t, const double *p, const double *u, const double *x, double *dx, char *msg)\n{")
-    w.add(f"    {unused} (void)dx;")
-    w.add("    {")
-    w.snippet("derivatives_c", defn.derivatives_c)
-    w.add("    }\n    return 0;\n}\n")
+    if defn.integrator == DISCRETE:
+        w.add("static int plant_update(double t, double h, const double *p, const double *u, double *x, char *msg)\n{")
+        w.add(f"    {unused} (void)h;")
+        w.add("    {")
+        w.snippet("update_c", defn.update_c)
+        w.add("    }\n    return 0;\n}\n")
+    else:
+        w.add("static int plant_derivatives(double t, const double *p, const double *u, const double *x, double *dx, "
+              "char *msg)\n{")
+        w.add(f"    {unused} (void)dx;")
+        w.add("    {")
+        w.snippet("derivatives_c", defn.derivatives_c)
+        w.add("    }\n    return 0;\n}\n")
     w.add("static int plant_outputs(double t, const double *p, const double *u, const double *x, double *y, double *l, "
           "double *w, char *msg)\n{")
     w.add(f"    {unused} (void)y; (void)l; (void)w;")

@@ -44,7 +44,10 @@ INTERNAL_STEP_NAME = "internal_step"
 #: Fixed-step integrators of ``fmi2DoStep`` (see :mod:`plant_models.fmugen.integrators`).
 #: The linearly implicit ones (Rosenbrock-W) need ``jacobian_c`` and ``solve_c``.
 ROSENBROCK_INTEGRATORS = tuple(ROSENBROCK)
-INTEGRATORS = ("rk4",) + ROSENBROCK_INTEGRATORS
+#: Not an integrator: a discrete-time definition, whose ``fmi2DoStep(t, h)`` applies ``update_c``
+#: once (x_(k+1) = f(t_k, h, p, u_k, x_k)); its states are discrete and it has no ``internal_step``.
+DISCRETE = "discrete"
+INTEGRATORS = ("rk4",) + ROSENBROCK_INTEGRATORS + (DISCRETE,)
 
 _ALLOWED = {
     "parameter": {"fixed", "tunable"},
@@ -195,7 +198,7 @@ class Variable:
 
 @dataclass(frozen=True)
 class State:
-    """A continuous state vector (size 1 = scalar).
+    """A continuous state vector (size 1 = scalar); of a discrete-time definition, a discrete state.
 
     States are exposed in the FMU as calculated local variables (read-only).
     ``start`` is loaded into ``x`` before ``initialize_c`` runs, which may
@@ -235,9 +238,10 @@ class PlantDefinition:
         name: model name = FMI modelIdentifier = shared library name (C identifier).
         description: free text for modelDescription.xml.
         variables: parameters, inputs, outputs and locals.
-        states: continuous states integrated by the FMU's fixed-step integrator.
+        states: continuous states integrated by the FMU's fixed-step integrator (of a
+            ``"discrete"`` definition: its discrete states, possibly none).
         derivatives_c: body of ``int plant_derivatives(...)``; must assign
-            every ``DX_*``.  Required.
+            every ``DX_*``.  Required, except for ``integrator="discrete"`` (then empty).
         outputs_c: body of ``int plant_outputs(...)``; must assign every
             ``Y_*`` (and ``L_*``).
         initialize_c: body of ``int plant_initialize(...)``; may overwrite
@@ -250,7 +254,14 @@ class PlantDefinition:
             ``"ros34pw2"`` (linearly implicit Rosenbrock-W method of order 3,
             L-stable, for stiff plants) or ``"ros2"`` (Rosenbrock-W, order 2,
             L-stable, half the cost per substep); the Rosenbrock-W methods need
-            ``jacobian_c`` and ``solve_c``.
+            ``jacobian_c`` and ``solve_c``.  ``"discrete"``: a discrete-time
+            definition (a sampled controller, filter or source) stepped by ``update_c``.
+        update_c: ``"discrete"`` only: body of ``int plant_update(double t, double h,
+            const double *p, const double *u, double *x, char *msg)``, called once per
+            ``fmi2DoStep(t, h)`` with the inputs at ``t``: it overwrites the states ``X_*``
+            with their values at ``t + h``.  ``outputs_c`` then gives the outputs from the
+            states and inputs at a communication point (recomputed after every input change,
+            so an output declared ``feedthrough`` reads the inputs set at that point).
         jacobian_c: Rosenbrock-W only: body of ``int plant_jacobian(double t,
             const double *p, const double *u, const double *x, double hg,
             double *dx, double *w, char *msg)``, called once per substep at its
@@ -299,6 +310,7 @@ class PlantDefinition:
     solve_c: str = ""
     workspace_size: int = 0
     terminate_when_c: str = ""
+    update_c: str = ""
     value_references: str = "global"
     default_step: float = 1e-3
     stop_time: float = 1.0
@@ -310,10 +322,15 @@ class PlantDefinition:
         object.__setattr__(self, "states", tuple(self.states))
         if not (self.internal_step > 0 and math.isfinite(self.internal_step)):
             raise DefinitionError("internal_step must be a positive finite number")
-        if not self.states:
-            raise DefinitionError(f"{self.name}: at least one state is required")
         if self.integrator not in INTEGRATORS:
             raise DefinitionError(f"{self.name}: integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+        if self.integrator == DISCRETE:
+            if not self.update_c.strip() or self.derivatives_c.strip():
+                raise DefinitionError(f"{self.name}: a discrete definition needs update_c and no derivatives_c")
+        elif self.update_c.strip():
+            raise DefinitionError(f"{self.name}: update_c only applies to integrator={DISCRETE!r}")
+        elif not self.states:
+            raise DefinitionError(f"{self.name}: at least one state is required")
         if self.integrator in ROSENBROCK_INTEGRATORS:
             if not (self.jacobian_c.strip() and self.solve_c.strip()):
                 raise DefinitionError(f"{self.name}: integrator {self.integrator!r} needs jacobian_c and solve_c")
@@ -324,10 +341,11 @@ class PlantDefinition:
             raise DefinitionError(f"{self.name}: workspace_size must be an int >= 0")
         if self.value_references not in VALUE_REFERENCE_MODES:
             raise DefinitionError(f"{self.name}: value_references must be one of {VALUE_REFERENCE_MODES}")
-        if not self.derivatives_c.strip():
+        if not self.derivatives_c.strip() and self.integrator != DISCRETE:
             raise DefinitionError(f"{self.name}: derivatives_c is required")
         names = [v.name for v in self.variables] + [s.name for s in self.states]
-        names.append(INTERNAL_STEP_NAME)
+        if self.integrator != DISCRETE:
+            names.append(INTERNAL_STEP_NAME)
         dup = {n for n in names if names.count(n) > 1}
         if dup:
             raise DefinitionError(f"{self.name}: duplicate names {sorted(dup)}")
@@ -369,4 +387,5 @@ __all__ = [
     "DefinitionError",
     "INTERNAL_STEP_NAME",
     "INTEGRATORS",
+    "DISCRETE",
 ]

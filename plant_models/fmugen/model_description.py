@@ -2,7 +2,7 @@
 
 Layout (shared with the C generator so both agree on value references):
 ModelVariables are, in order, the definition's variables (arrays expanded to
-``name[1]..name[n]``), then the ``internal_step`` parameter, then the states
+``name[1]..name[n]``), then the ``internal_step`` parameter (not of a discrete definition), then the states
 (exposed as calculated locals).  The value reference of a scalar is its
 0-based position in that list; its ModelVariables index is that plus one.
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
-from .definition import INTERNAL_STEP_NAME, PlantDefinition, State, Variable, element_units
+from .definition import DISCRETE, INTERNAL_STEP_NAME, PlantDefinition, State, Variable, element_units
 from .units import BASE_KEYS, parse_unit
 
 GUID_PLACEHOLDER = "@@FMUGEN_GUID@@"
@@ -67,19 +67,22 @@ class Layout:
         for v in defn.variables:
             kind = "s" if v.type == "String" else _KIND[v.causality]
             self._add(v, kind, v.causality, v.variability, v.start)
-        step = Variable(
-            INTERNAL_STEP_NAME,
-            "parameter",
-            "tunable",
-            unit="s",
-            start=defn.internal_step,
-            description=(f"Maximum {defn.integrator.upper()} substep length; each doStep uses ceil(H/internal_step) "
-                         "equal substeps"),
-        )
-        self._add(step, "p", "parameter", "tunable", step.start)
-        self.internal_step_offset = self.counts["p"] - 1
+        #: offset of ``internal_step`` in ``p`` (-1: a discrete definition has none)
+        self.internal_step_offset = -1
+        if defn.integrator != DISCRETE:
+            step = Variable(
+                INTERNAL_STEP_NAME,
+                "parameter",
+                "tunable",
+                unit="s",
+                start=defn.internal_step,
+                description=(f"Maximum {defn.integrator.upper()} substep length; each doStep uses "
+                             "ceil(H/internal_step) equal substeps"),
+            )
+            self._add(step, "p", "parameter", "tunable", step.start)
+            self.internal_step_offset = self.counts["p"] - 1
         for s in defn.states:
-            self._add(s, "x", "local", "continuous", s.start)
+            self._add(s, "x", "local", "discrete" if defn.integrator == DISCRETE else "continuous", s.start)
 
     def _add(self, v: Variable | State, kind: str, causality: str, variability: str, starts) -> None:
         off0 = self.counts[kind]
@@ -195,7 +198,7 @@ def model_description_xml(defn: PlantDefinition, layout: Layout | None = None, g
     o.append(
         f'  <CoSimulation modelIdentifier="{defn.name}"'
         ' needsExecutionTool="false"'
-        ' canHandleVariableCommunicationStepSize="true"'
+        f' canHandleVariableCommunicationStepSize="{str(defn.integrator != DISCRETE).lower()}"'
         ' canInterpolateInputs="false"'
         ' maxOutputDerivativeOrder="0"'
         ' canRunAsynchronuously="false"'

@@ -11,6 +11,11 @@
  * equal substeps h = H / n, inputs held constant.  After every substep all
  * states are checked for NaN/Inf.
  *
+ * A discrete-time plant (FMUGEN_DISCRETE: a sampled controller, filter or
+ * source) has no integrator: each fmi2DoStep(t, H) calls plant_update once
+ * with the inputs at t; outputs follow from states and inputs at every
+ * communication point.
+ *
  * Single compilation unit: build with
  *   gcc -O2 -fPIC -shared -I. fmugen_fmi2.c -o <model>.so -lm
  */
@@ -185,11 +190,13 @@ static fmi2Status fmugen_update(fmugen_comp_t *c, const char *fn)
     return fmugen_outputs(c, fn);
 }
 
+#ifndef FMUGEN_DISCRETE
 static int fmugen_deriv(fmugen_comp_t *c, double t, const double *x, double *dx)
 {
     c->msg[0] = '\0';
     return plant_derivatives(t, c->d.p, c->d.u, x, dx, c->msg);
 }
+#endif
 
 /* ------------------------------------------------------- common functions */
 
@@ -409,10 +416,12 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     for (i = 0; i < nvr; ++i) {
         const fmugen_vr_t *e = fmugen_lookup(c, "fmi2SetReal", FMUGEN_T_REAL, vr[i]);
         if (e == NULL || !fmugen_settable(c, "fmi2SetReal", e)) return fmi2Error;
+#ifndef FMUGEN_DISCRETE
         if (e->kind == FMUGEN_K_P && e->offset == FMUGEN_P_INTERNAL_STEP && !(value[i] > 0.0 && isfinite(value[i]))) {
             LOG_ERR(c, "fmi2SetReal: internal_step must be a positive finite number (got %g)", value[i]);
             return fmi2Error;
         }
+#endif
         *fmugen_slot(c, e) = value[i];
     }
     c->d.dirty = 1;
@@ -606,6 +615,20 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         c->d.time = t0;
         return fmugen_update(c, fn);
     }
+#ifdef FMUGEN_DISCRETE
+    /* discrete-time definition: one update of the states from the inputs at t0 */
+    c->msg[0] = '\0';
+    if (plant_update(t0, H, c->d.p, c->d.u, c->d.x, c->msg)) {
+        c->d.time = t0;
+        return fmugen_fail(c, fn, c->msg[0] ? c->msg : "update_c signalled an error", t0);
+    }
+    if (!fmugen_all_finite(c->d.x, FMUGEN_NX, &bad)) {
+        char what[FMUGEN_MSG_LEN];
+        c->d.time = t0;
+        snprintf(what, sizeof what, "state %s became NaN/Inf", fmugen_x_names[bad]);
+        return fmugen_fail(c, fn, what, t0 + H);
+    }
+#else
     {
         /* Canonical step length: importers form H differently (fmpy passes the step h itself,
            libcosim the difference t_{k+1} - t_k of two double time points, e.g.
@@ -688,6 +711,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
         }
         memcpy(x, c->xt, sizeof(double) * FMUGEN_NX);
     }
+#endif
     c->d.time = t0 + H;
 #ifdef FMUGEN_TERMINATE
     if (fmugen_outputs(c, fn) != fmi2OK) return fmi2Error;
@@ -703,6 +727,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     return fmugen_outputs(c, fn);
 #endif
 
+#ifndef FMUGEN_DISCRETE
 deriv_error:
     c->d.time = t0 + (double)k * h; /* start of the failed substep */
     return fmugen_fail(c, fn, c->msg[0] ? c->msg : "derivatives_c signalled an error", err_t);
@@ -713,6 +738,7 @@ jacobian_error:
 solve_error:
     c->d.time = t0 + (double)k * h;
     return fmugen_fail(c, fn, c->msg[0] ? c->msg : "solve_c signalled an error", err_t);
+#endif
 #endif
 }
 
