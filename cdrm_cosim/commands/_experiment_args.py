@@ -20,6 +20,9 @@ def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
                              "[variants.LEVEL] declares (cdrm-cosim validate lists the declared levels)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
+    parser.add_argument("--fmu-form", dest="fmu_forms", action="store_true",
+                        help="run every built-in block that has an FMU form (and no fmu_form = false) as its "
+                             "generated C FMU; the results equal the Python blocks' (docs/fmus.md)")
 
 
 def experiment_file(given: Path) -> Path:
@@ -35,4 +38,5 @@ def experiment_file(given: Path) -> Path:
 
 def load_from_arguments(args: argparse.Namespace) -> list[Experiment]:
     """Every experiment of the command line, all validated before any runs."""
-    return [load_experiment(experiment_file(path), args.overrides, args.fidelity) for path in args.experiments]
+    return [load_experiment(experiment_file(path), args.overrides, args.fidelity, args.fmu_forms)
+            for path in args.experiments]

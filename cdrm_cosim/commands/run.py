@@ -75,7 +75,8 @@ def command_line(args: argparse.Namespace) -> list[str]:
     for flag, value in (("--out", args.out), ("--report", args.report)):
         if value is not None:
             rebuilt += [flag, str(value)]
-    rebuilt += [flag for flag, on in (("--no-figures", args.no_figures), ("--force", args.force)) if on]
+    rebuilt += [flag for flag, on in (("--no-figures", args.no_figures), ("--force", args.force),
+                                      ("--fmu-form", args.fmu_forms)) if on]
     if args.jobs != "auto":
         rebuilt += ["--jobs", str(args.jobs)]
     if args.realtime is not None:

@@ -9,6 +9,7 @@
                    drop = [blocks absent at that level], blocks = {added or changed blocks},
                    connections = [added connections] (see :func:`apply_variant`)
     [blocks.NAME]  type = "<built-in block type>", period (s), [blocks.NAME.params] …
+                   fmu_form = true: the built-in block as its generated C FMU (same results)
                    or fmu = "path.fmu" (relative to the experiment file), period, [blocks.NAME.start] …
                    or plant = "<generated plant name>", period, [blocks.NAME.start] …
     connections = ["source.port -> target.port", …]
@@ -37,6 +38,8 @@ from typing import Any, NamedTuple
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.base import Block
 from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError, StartValueError
+from cdrm_cosim.blocks.generic.fmu_forms import NoFmuForm, fmu_block
+from cdrm_cosim.blocks.python_block import PythonBlock
 from cdrm_cosim.errors import ArgumentConfigError
 from cdrm_cosim.orchestrator.coupling import COUPLINGS
 from cdrm_cosim.orchestrator.parts import independent_parts
@@ -44,10 +47,10 @@ from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tic
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
 from cdrm_cosim.loading.plant_groups import (PlantGroup, PlantSection, build_plant, fmu_variable_refusal, period_s,
                                      time_s)
-from plant_models.catalog import ensure_plant_fmu, plant_names
+from plant_models.catalog import FMU_DIR, ensure_plant_fmu, plant_names
 from plant_models.datafiles import (ConfigError, at_most, checked, deep_merge, from_table, non_negative, positive,
                                     read_toml_extending, shown, valid_name)
-from plant_models.fmugen import CompilerNotFoundError
+from plant_models.fmugen import CompilerNotFoundError, FMUBuildError
 
 _SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
 _RENAMED = re.compile(r"^(?P<signal>.*?)\s+as\s+(?P<name>.*)$")
@@ -101,6 +104,9 @@ class BlockSpec:
     #: FMU start values: numbers, true/false, strings (String; Binary in hex), lists (FMI 3.0
     #: arrays), checked against each variable's type and range by the FMU block
     start: dict[str, Any] = field(default_factory=dict)
+    #: a built-in block run as its generated C FMU (:mod:`cdrm_cosim.blocks.generic.fmu_forms`);
+    #: absent: as ``run --fmu-form`` says (its FMU form if it has one), false: the Python block
+    fmu_form: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -264,10 +270,29 @@ def _recorded(text: str, path: Path, key: str, blocks: dict[str, Block], resolve
     return Recorded(block, port, shown_label, name)
 
 
-def _build_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
+def _build_block(name: str, spec: BlockSpec, path: Path, seed: int, fmu_forms: bool = False) -> Block:
+    """The block of ``[blocks.NAME]``; ``fmu_forms``: a built-in block without ``fmu_form`` runs
+    as its FMU form when it has one (``run --fmu-form``)."""
     block = _construct_block(name, spec, path, seed)
     block.offset_ns = _ns(spec.offset, path, f"blocks.{name}.offset")
+    if spec.fmu_form or (spec.fmu_form is None and fmu_forms and spec.type is not None):
+        return _fmu_form(block, spec.fmu_form is None, path, f"blocks.{name}.fmu_form")
     return block
+
+
+def _fmu_form(block: Block, optional: bool, path: Path, key: str) -> Block:
+    """``block`` as its generated FMU (built into the FMU cache on first use); ``optional``: the
+    block itself when it has no FMU form, else a ConfigError naming why not."""
+    if not isinstance(block, PythonBlock):
+        raise ConfigError(path, key, "only built-in blocks ('type') have an FMU form; this block is an FMU already")
+    try:
+        return fmu_block(block, FMU_DIR)
+    except NoFmuForm as err:
+        if optional:
+            return block
+        raise ConfigError(path, key, str(err)) from None
+    except (CompilerNotFoundError, FMUBuildError) as err:
+        raise ConfigError(path, key, " ".join(str(err).split())) from None
 
 
 def _construct_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block:
@@ -529,9 +554,12 @@ def _check_shapes(table: dict, path: Path) -> None:
         raise ConfigError(path, "report.loops", f"must be a list of tables, got {type(report['loops']).__name__}")
 
 
-def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str | None = None) -> Experiment:
+def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str | None = None,
+                    fmu_forms: bool = False) -> Experiment:
     """Read, validate and build an experiment; raises ConfigError on any problem.
-    ``fidelity`` runs every plant at that level, wired as the experiment declares it."""
+    ``fidelity`` runs every plant at that level, wired as the experiment declares it;
+    ``fmu_forms`` runs every built-in block that has an FMU form, and no ``fmu_form = false``, as
+    that FMU."""
     path = Path(path)
     raw = read_toml_extending(path, lambda name, directory: directory / name)
     table = apply_overrides(raw, list(overrides), path)
@@ -566,7 +594,7 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
     for name, block_spec in spec.blocks.items():
         if name in blocks or name in groups:
             raise ConfigError(path, f"blocks.{name}", "the name is taken by a plant")
-        blocks[name] = _build_block(name, block_spec, path, spec.experiment.seed)
+        blocks[name] = _build_block(name, block_spec, path, spec.experiment.seed, fmu_forms)
 
     def resolve(block: str, port: str, kind: str, key: str) -> tuple[str, str]:
         if block not in groups:
@@ -636,7 +664,7 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
         for key, signal in wanted:
             if signal is not None and signal not in recorded:
                 raise ConfigError(path, key, f"{signal!r} is not a recorded output (add it to [outputs] signals)")
-    parts = _build_parts(path, spec, blocks, groups, connections, events, signals)
+    parts = _build_parts(path, spec, blocks, groups, connections, events, signals, fmu_forms)
     tick_ns = base_tick([p.simulation.tick_ns for p in parts])
     duration_ns = _ns(spec.experiment.duration, path, "experiment.duration")
     for part in parts:
@@ -677,7 +705,7 @@ def _level_that_runs(plant_specs: dict[str, PlantSection], fidelity: str | None,
 
 def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], groups: dict[str, PlantGroup],
                  connections: list[Connection], events: list[Event],
-                 signals: list[Recorded]) -> list[ExperimentPart]:
+                 signals: list[Recorded], fmu_forms: bool = False) -> list[ExperimentPart]:
     """One simulation per independent part; a source block feeding several parts is built
     again for each further part."""
     node_of = {name: name for name in spec.blocks}
@@ -692,7 +720,7 @@ def _build_parts(path: Path, spec: ExperimentFile, blocks: dict[str, Block], gro
         part_blocks: dict[str, Block] = {}
         for node in names:
             if node in built:
-                part_blocks[node] = _build_block(node, spec.blocks[node], path, spec.experiment.seed)
+                part_blocks[node] = _build_block(node, spec.blocks[node], path, spec.experiment.seed, fmu_forms)
             else:
                 part_blocks.update(groups[node].blocks if node in groups else {node: blocks[node]})
             built.add(node)
