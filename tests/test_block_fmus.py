@@ -10,6 +10,7 @@ PID → saturation → unit delay → PID), a pure FMU system in its FMU form.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -18,12 +19,13 @@ from fmpy.validation import validate_fmu
 
 from cdrm_cosim.blocks.fmu_block import FeedthroughFmuBlock, FmuBlock
 from cdrm_cosim.blocks.generic.fmu_forms import NoFmuForm, fmu_form
+from cdrm_cosim.blocks.generic.pid import PID as PIDBlock
 from cdrm_cosim.blocks.python_block import PythonBlock
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.running.runner import run_experiment
 from plant_models.catalog import FMU_DIR
 from plant_models.datafiles import ConfigError
-from plant_models.fmugen import cached_fmu
+from plant_models.fmugen import DefinitionError, cached_fmu, generate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -176,3 +178,15 @@ def test_a_block_without_an_fmu_form_is_a_one_line_error(tmp_path):
                                                          'plant = "examples/mass_spring_damper"\nfmu_form = true'))
     with pytest.raises(ConfigError, match="blocks.plant.fmu_form: only built-in blocks"):
         load_experiment(path)
+
+
+def test_discrete_definitions_are_checked():
+    definition = fmu_form(PIDBlock("c", 1_000_000, PIDBlock.Parameters(kp=(1.0,))))
+    names = {v.name for v in definition.variables}
+    assert "internal_step" not in generate(definition).model_description and {"kp", "period", "anti_windup"} <= names
+    with pytest.raises(DefinitionError, match="needs update_c and no derivatives_c"):
+        replace(definition, derivatives_c="DX_integral = 0.0;")
+    with pytest.raises(DefinitionError, match="update_c only applies"):
+        replace(definition, integrator="rk4")
+    with pytest.raises(DefinitionError, match="FMI 2.0 form only"):
+        generate(definition, fmi_version=3)

@@ -10,8 +10,9 @@ a feed-through flag, and is driven by the same calls:
                         for blocks with ``alias_inputs``, makes the input the source's array);
                         blocks never write into their inputs
     step(t, dt)         inputs hold values at t; afterwards the outputs hold
-                          - feed-through blocks: the values at t (computed from the inputs at t),
-                          - other blocks (FMUs, delays): the values at t + dt;
+                          - feed-through blocks: the values at t (computed from the inputs at t;
+                            a feed-through FMU reads them before its fmi2DoStep),
+                          - other blocks (plant FMUs, delays): the values at t + dt;
                         the internal state advances to t + dt
     (outputs read)      ``block.outputs[name]`` (arrays owned by the block, updated in place)
     terminate()         release resources

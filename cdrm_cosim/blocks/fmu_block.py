@@ -1,6 +1,8 @@
 """FMI 2.0 and FMI 3.0 co-simulation FMUs as blocks, through fmpy's FMU2Slave / FMU3Slave.
 
-Any FMI 2.0 CS FMU works (the generated plants or a third-party tool's), and FMI 3.0 CS FMUs.
+Any FMI 2.0 CS FMU works (the generated plants or a third-party tool's), and FMI 3.0 CS FMUs,
+as a non-feed-through block; an FMI 2.0 FMU whose outputs at t depend on its inputs at t (the
+generic blocks' FMU forms) as a feed-through :class:`FeedthroughFmuBlock`.
 Scalar variables named ``x[1]..x[n]`` form one array port ``x`` of size n; an FMI 3.0 array
 variable (fixed ``<Dimension start=...>``) is one port of as many elements (row-major), set and
 read with one value reference. Ports are float64 arrays whatever the FMI type:

@@ -92,6 +92,13 @@ fmi2ExitInitializationMode, tunable parameters and inputs any time.
 FMU state get/set/free and (de)serialisation copy time, parameters, inputs,
 states, outputs and the instance mode.
 
+Discrete-time definitions (``integrator="discrete"``: sampled controllers, filters, sources,
+FMI 2.0 only) have no ``derivatives_c`` and no ``internal_step``; ``update_c`` (body of ``int
+plant_update(double t, double h, const double *p, const double *u, double *x, char *msg)``)
+overwrites the states with their values at t + h, once per ``fmi2DoStep(t, h)``, with the
+inputs at t; ``outputs_c`` gives the outputs at each communication point from the states and the
+inputs set there (a ``feedthrough`` output reads them before fmi2DoStep).
+
 Typed variables (test material for importers): ``Variable(type="Integer")`` /
 ``"Boolean"`` live in the same double arrays (``U_n`` holds a whole number, Booleans
 0.0/1.0) and are reached only through fmi2Set/GetInteger and fmi2Set/GetBoolean (Integer
