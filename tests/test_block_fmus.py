@@ -10,6 +10,7 @@ PID → saturation → unit delay → PID), a pure FMU system in its FMU form.
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -107,12 +108,15 @@ LOOPS = [
 
 
 def results(path: Path, out: Path, fmu_forms: bool, overrides: list[str] = ()) -> tuple[list[str], np.ndarray, object]:
-    """results.csv of the experiment ``path`` (header, values) and the experiment run."""
+    """results.csv of the experiment ``path`` (header with run.json's unit of each column,
+    values) and the experiment run."""
     experiment = load_experiment(path, list(overrides), None, fmu_forms)
     outcome = run_experiment(experiment, out, show_progress=False)
     assert outcome.status == "complete", outcome.reason
     with open(out / "results.csv") as f:
         header = f.readline().strip().split(",")
+    units = json.loads((out / "run.json").read_text())["units"]
+    header = [f"{column} [{units[column]}]" for column in header]
     return header, np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, ndmin=2), experiment
 
 
@@ -122,7 +126,7 @@ def test_each_block_fmu_equals_its_python_block_in_a_closed_loop(tmp_path, label
     path.write_text(text)
     header, python, _ = results(path, tmp_path / "python", fmu_forms=False)
     header_fmu, fmu, experiment = results(path, tmp_path / "fmu", fmu_forms=True)
-    assert header_fmu == header and fmu.shape == python.shape
+    assert header_fmu == header and fmu.shape == python.shape  # the same columns in the same units
     difference = np.max(np.abs(fmu - python))
     assert difference <= TOLERANCE, f"{label}: max |FMU - Python| = {difference:.3g}"
     assert np.ptp(python[:, 1:], axis=0).max() > 0.0  # the loop moves: the comparison says something

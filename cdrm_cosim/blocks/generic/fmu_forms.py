@@ -459,9 +459,10 @@ def fmu_form(block: PythonBlock) -> PlantDefinition:
 def fmu_block(block: PythonBlock, cache_dir: str | os.PathLike) -> FmuBlock:
     """``block`` as the FMU of its :func:`fmu_form` (built into the content-keyed cache
     ``cache_dir``, reused when there): a feed-through block if ``block`` is one; same name,
-    period and offset."""
+    period, offset and shared-unit ports (so run.json's units are the Python block's)."""
     path = cached_fmu(fmu_form(block), cache_dir)
     kind = FeedthroughFmuBlock if block.feedthrough else FmuBlock
     fmu = kind(block.name, block.period_ns, path)
     fmu.offset_ns = block.offset_ns
+    fmu.shared_unit_ports = block.shared_unit_ports  # units found through it as through the block
     return fmu
