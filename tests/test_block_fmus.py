@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from cdrm_cosim.blocks.fmu_block import FeedthroughFmuBlock, FmuBlock
-from cdrm_cosim.blocks.generic.fmu_forms import NoFmuForm, fmu_form
+from cdrm_cosim.blocks.fmu_block import FeedthroughFmuBlock, FmuBlock, FmuError
+from cdrm_cosim.blocks.generic.fmu_forms import NoFmuForm, fmu_block, fmu_form
 from cdrm_cosim.blocks.generic.pid import PID as PIDBlock
 from cdrm_cosim.blocks.python_block import PythonBlock
 from cdrm_cosim.loading.experiment import load_experiment
@@ -194,3 +194,16 @@ def test_discrete_definitions_are_checked():
         replace(definition, integrator="rk4")
     with pytest.raises(DefinitionError, match="FMI 2.0 form only"):
         generate(definition, fmi_version=3)
+
+
+def test_a_step_other_than_the_period_fails_with_the_fmus_reason():
+    block = fmu_block(PIDBlock("c", 1_000_000, PIDBlock.Parameters(kp=(2.0,), ki=(1.0,))), FMU_DIR)
+    block.setup()
+    try:
+        block.initialize(0.0)
+        block.step(0.0, 1e-3)
+        with pytest.raises(FmuError, match=r"fmi2DoStep returned error at t = 0.001 s: .*step 0.002.* differs from "
+                                           r"the block's period 0.001"):
+            block.step(1e-3, 2e-3)
+    finally:
+        block.terminate()
