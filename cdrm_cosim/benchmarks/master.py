@@ -120,7 +120,8 @@ class _Memory:
 
     def __init__(self, arrays: list[np.ndarray], ticks: int):
         self._arrays = arrays
-        self.rows = np.zeros((ticks + 1, sum(a.size for a in arrays)))
+        self.rows = np.empty((ticks + 1, sum(a.size for a in arrays)))
+        self.rows.fill(0.0)  # touched: a destination in memory, as the C loop's rows after its first repetition
         self._next = 0
 
     def observe(self, t_ns: int) -> None:
@@ -144,25 +145,31 @@ def _best(repeat: int, function) -> float:
     return min(function() for _ in range(repeat))
 
 
-def _stepped(simulation: Simulation, end_ns: int, observers: list, turns: bool = True) -> float:
-    """Wall seconds of stepping ``simulation`` after its first tick, in the runner's turns (of
-    ``CHUNK_NS``) or in one call."""
+def _stepped(simulation: Simulation, end_ns: int, observers: list, turns: bool = True, warm_ns: int = 0) -> float:
+    """Wall seconds of stepping ``simulation`` after its first tick (and after ``warm_ns``,
+    stepped the same way untimed: the buffers a stretch fills are then warm, as the C loop's
+    rows are after its first repetition), in the runner's turns (of ``CHUNK_NS``) or in one call."""
     simulation.setup()
     try:
         simulation.start(end_ns, observers)
         simulation.advance(simulation.tick_ns)  # the first tick: compiled code loaded
+        if warm_ns:
+            for chunk_end in chunk_ends(warm_ns) if turns else (warm_ns,):
+                simulation.advance(chunk_end)
         start = time.perf_counter()
         for chunk_end in chunk_ends(end_ns) if turns else (end_ns + 1,):
-            simulation.advance(chunk_end)
+            simulation.advance(chunk_end)  # (turns passed already return at once)
         return time.perf_counter() - start
     finally:
         simulation.terminate()
 
 
 def _orchestrator(path: Path, ticks: int, compiled: bool, turns: bool) -> float:
+    """Seconds of the second half of ``2 ticks`` steps (the first, the same way, untimed)."""
     block = FmuBlock("fmu", TICK_NS, path)
     simulation = Simulation([block], [], compiled_loop=compiled)
-    return _stepped(simulation, ticks * TICK_NS, [_Memory([block.output_buffer], ticks)], turns)
+    return _stepped(simulation, 2 * ticks * TICK_NS, [_Memory([block.output_buffer], 2 * ticks)], turns,
+                    warm_ns=ticks * TICK_NS)
 
 
 def _outputs(path: Path) -> list:

@@ -570,8 +570,8 @@ class FmuBlock(Block):
             self._compiled = CompiledStep(kernel, (
                 T, DT, address(functions["fmi2SetReal"]), address(functions["fmi2DoStep"]),
                 address(functions["fmi2GetReal"]), Address(component.value),
-                Address(ctypes.addressof(self._in.references)), self._in.size, self.input_buffer,
-                Address(ctypes.addressof(self._out.references)), self._out.size, self.output_buffer,
+                Address(ctypes.addressof(self._in.references)), self._in.size, Address(self.input_buffer.ctypes.data),
+                Address(ctypes.addressof(self._out.references)), self._out.size, Address(self.output_buffer.ctypes.data),
             ), status=True, failed=self._compiled_failed)
         else:
             self._set_inputs_args = (component,)
@@ -814,12 +814,14 @@ def _fmi2_step(t, dt, set_real, do_step, get_real, component, in_references, n_i
                outputs):
     """:meth:`FmuBlock.step` through the C function pointers (addresses), with its calls:
     fmi2SetReal, fmi2DoStep unless that failed, fmi2GetReal unless fmi2DoStep failed; 0, or
-    the three statuses packed as set + 8 step + 64 get (each < 8) when one of them failed (> 1)."""
-    set_status = fmi_values_call(set_real, component, in_references, n_in, inputs.ctypes.data) if n_in else 0
+    the three statuses packed as set + 8 step + 64 get (each < 8) when one of them failed (> 1).
+    ``inputs`` and ``outputs`` are the addresses of the value buffers (an array's ``.ctypes``
+    here would cost ~7 ns per step, a third of a small FMU's step)."""
+    set_status = fmi_values_call(set_real, component, in_references, n_in, inputs) if n_in else 0
     step_status = fmi_do_step_call(do_step, component, t, dt, 1) if set_status <= 1 else 0
     get_status = 0
     if n_out and step_status <= 1:
-        get_status = fmi_values_call(get_real, component, out_references, n_out, outputs.ctypes.data)
+        get_status = fmi_values_call(get_real, component, out_references, n_out, outputs)
     if set_status > 1 or step_status > 1 or get_status > 1:
         return set_status + 8 * step_status + 64 * get_status
     return 0
@@ -830,11 +832,11 @@ def _fmi2_feedthrough_step(t, dt, set_real, do_step, get_real, component, in_ref
                            n_out, outputs):
     """:meth:`FeedthroughFmuBlock.step` through the C function pointers: fmi2SetReal, fmi2GetReal
     (the outputs at t) unless that failed, fmi2DoStep unless either failed; 0, or the statuses
-    packed as :func:`_fmi2_step` packs them."""
-    set_status = fmi_values_call(set_real, component, in_references, n_in, inputs.ctypes.data) if n_in else 0
+    packed as :func:`_fmi2_step` packs them (``inputs``, ``outputs``: addresses, as there)."""
+    set_status = fmi_values_call(set_real, component, in_references, n_in, inputs) if n_in else 0
     get_status = 0
     if n_out and set_status <= 1:
-        get_status = fmi_values_call(get_real, component, out_references, n_out, outputs.ctypes.data)
+        get_status = fmi_values_call(get_real, component, out_references, n_out, outputs)
     step_status = fmi_do_step_call(do_step, component, t, dt, 1) if set_status <= 1 and get_status <= 1 else 0
     if set_status > 1 or step_status > 1 or get_status > 1:
         return set_status + 8 * step_status + 64 * get_status
