@@ -15,7 +15,7 @@ from types import ModuleType
 
 #: the command modules, in the order ``--help`` lists them
 MODULES = ("run", "validate", "sweep", "list_", "plot", "report", "draw", "animate", "inverse_dynamics", "export_fmus",
-           "bench", "import_caspr", "workspace")
+           "export_ssp", "bench", "import_caspr", "workspace")
 
 
 @lru_cache(maxsize=1)

@@ -1,0 +1,475 @@
+"""The XML of an SSP 1.0 package: the system structure (``SystemStructure.ssd``), parameter sets
+(``.ssv``) and parameter mappings (``.ssm``), written and read with :mod:`xml.etree.ElementTree`.
+
+:class:`SystemStructure` is what both directions share: one system of FMU components, their
+connectors, the connections, the parameter values bound to each component, the default
+experiment and the step sizes. Reading (:func:`read_ssd`) resolves every parameter binding
+(SSV file or inline, with an SSM mapping file or inline) into start values per component and
+refuses what it does not support with a one-line :class:`ConfigError` naming the file, the
+element and the reason. Step sizes travel in the Open Simulation Platform's annotations
+(``com.opensimulationplatform``: ``osp:StepSizeHint`` per component, ``osp:FixedStepAlgorithm
+baseStepSize`` in the default experiment), which libcosim reads; SSP 1.0 itself has no place for
+them. OMSimulator's ``oms:FixedStepMaster stepSize`` is read as the base step too.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path, PurePosixPath
+from typing import Union
+
+from plant_models.datafiles import ConfigError
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
+    "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+}
+for _prefix, _uri in NS.items():
+    ET.register_namespace(_prefix, _uri)  # libcosim matches the prefixes literally (ssd:, ssc:, ssv:, osp:)
+
+#: the ssd file of a package, and the component type of an FMU
+SSD_NAME = "SystemStructure.ssd"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+OSP_ANNOTATION = "com.opensimulationplatform"
+#: the connector types read and written (SSP's ssc:Enumeration and ssc:Binary are refused)
+TYPES = ("Real", "Integer", "Boolean", "String")
+
+Value = Union[float, int, bool, str]
+
+
+def _q(name: str) -> str:
+    """``"ssd:System"`` as ElementTree's ``{namespace}System``."""
+    prefix, local = name.split(":")
+    return f"{{{NS[prefix]}}}{local}"
+
+
+def _shown(tag: str) -> str:
+    """``{namespace}System`` as ``ssd:System`` (the element's name in messages)."""
+    uri, _, local = tag[1:].partition("}") if tag.startswith("{") else ("", "", tag)
+    prefix = next((p for p, u in NS.items() if u == uri), None)
+    return f"{prefix}:{local}" if prefix else local
+
+
+@dataclass(frozen=True)
+class Connector:
+    """A component's (or the system's) connector: ``kind`` input/output/parameter, ``type`` one of
+    :data:`TYPES`, ``unit`` its SI unit or None."""
+
+    name: str
+    kind: str
+    type: str
+    unit: str | None = None
+
+
+@dataclass(frozen=True)
+class Component:
+    """An FMU component: ``source`` its path inside the package, ``step_s`` its communication step
+    (s, from the step-size annotation) or None, ``parameters`` its start values by variable name."""
+
+    name: str
+    source: str
+    connectors: tuple[Connector, ...] = ()
+    step_s: float | None = None
+    parameters: dict[str, Value] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``start_element.start_connector -> end_element.end_connector``; an element of None is the
+    system itself (an open connector of the system)."""
+
+    start_element: str | None
+    start_connector: str
+    end_element: str | None
+    end_connector: str
+
+
+@dataclass(frozen=True)
+class SystemStructure:
+    """One system of FMU components (see the module docstring). ``connector_values``: the values
+    parameter sets give the system's own connectors (a system input's value)."""
+
+    name: str
+    system: str
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...] = ()
+    connectors: tuple[Connector, ...] = ()
+    start_time: float = 0.0
+    stop_time: float | None = None
+    base_step_s: float | None = None
+    connector_values: dict[str, Value] = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------- units
+
+#: the SI units as exponents of SSP's base units (kg, m, s, A, K, mol, cd, rad)
+_UNITS = {"kg": {"kg": 1}, "m": {"m": 1}, "s": {"s": 1}, "A": {"A": 1}, "K": {"K": 1}, "mol": {"mol": 1},
+          "cd": {"cd": 1}, "rad": {"rad": 1}, "N": {"kg": 1, "m": 1, "s": -2}, "W": {"kg": 1, "m": 2, "s": -3},
+          "J": {"kg": 1, "m": 2, "s": -2}, "V": {"kg": 1, "m": 2, "s": -3, "A": -1}, "Hz": {"s": -1},
+          "Pa": {"kg": 1, "m": -1, "s": -2}, "1": {}}
+_FACTOR = re.compile(r"^([A-Za-z]+|1)(-?\d+)?$")
+
+
+def unit_exponents(unit: str) -> dict[str, int] | None:
+    """The base-unit exponents of an SI unit written as FMUs write them (``N.s/m``, ``m/s2``,
+    ``kg.m2``), or None for a unit it cannot read."""
+    numerator, *denominators = unit.split("/")
+    if len(denominators) > 1 or not unit:
+        return None
+    total: dict[str, int] = {}
+    for text, sign in [(numerator, 1)] + [(d, -1) for d in denominators]:
+        for factor in text.split("."):
+            match = _FACTOR.match(factor)
+            if not match or match.group(1) not in _UNITS:
+                return None
+            power = sign * int(match.group(2) or 1)
+            for base, exponent in _UNITS[match.group(1)].items():
+                total[base] = total.get(base, 0) + power * exponent
+    return {base: exponent for base, exponent in total.items() if exponent}
+
+
+# --------------------------------------------------------------------------- writing
+
+def _number(value: float) -> str:
+    """A float as XML's xs:double, exactly (the shortest repr that reads back to it)."""
+    return repr(float(value))
+
+
+def _typed(parent: ET.Element, namespace: str, type_: str, **attributes: str) -> ET.Element:
+    return ET.SubElement(parent, _q(f"{namespace}:{type_}"), {k: v for k, v in attributes.items() if v is not None})
+
+
+def _osp(parent: ET.Element, tag: str, **attributes: str) -> None:
+    """An ``ssd:Annotations`` with one ``com.opensimulationplatform`` annotation holding ``osp:TAG``."""
+    annotation = ET.SubElement(ET.SubElement(parent, _q("ssd:Annotations")), _q("ssc:Annotation"), type=OSP_ANNOTATION)
+    ET.SubElement(annotation, _q(f"osp:{tag}"), attributes)
+
+
+def _connectors(parent: ET.Element, connectors: tuple[Connector, ...]) -> None:
+    if not connectors:
+        return
+    element = ET.SubElement(parent, _q("ssd:Connectors"))
+    for connector in connectors:
+        item = ET.SubElement(element, _q("ssd:Connector"), name=connector.name, kind=connector.kind)
+        _typed(item, "ssc", connector.type, unit=connector.unit if connector.type == "Real" else None)
+
+
+def _bindings(parent: ET.Element, source: str | None) -> None:
+    if source is not None:
+        ET.SubElement(ET.SubElement(parent, _q("ssd:ParameterBindings")), _q("ssd:ParameterBinding"),
+                      type="application/x-ssp-parameter-set", source=source)
+
+
+def ssd_xml(structure: SystemStructure, bindings: dict[str, str]) -> bytes:
+    """``SystemStructure.ssd`` of ``structure``; ``bindings``: the parameter-set file (a path in
+    the package) bound to each component that has one."""
+    root = ET.Element(_q("ssd:SystemStructureDescription"), version="1.0", name=structure.name,
+                      generationTool="cdrm-cosim")
+    system = ET.SubElement(root, _q("ssd:System"), name=structure.system)
+    _connectors(system, structure.connectors)
+    elements = ET.SubElement(system, _q("ssd:Elements"))
+    for component in structure.components:
+        item = ET.SubElement(elements, _q("ssd:Component"), name=component.name, type=FMU_TYPE,
+                             source=component.source, implementation="CoSimulation")
+        _connectors(item, component.connectors)
+        _bindings(item, bindings.get(component.name))
+        if component.step_s is not None:
+            _osp(item, "StepSizeHint", value=_number(component.step_s))
+    if structure.connections:
+        connections = ET.SubElement(system, _q("ssd:Connections"))
+        for c in structure.connections:
+            ET.SubElement(connections, _q("ssd:Connection"),
+                          {k: v for k, v in (("startElement", c.start_element), ("startConnector", c.start_connector),
+                                             ("endElement", c.end_element), ("endConnector", c.end_connector))
+                           if v is not None})
+    units = sorted({c.unit for component in structure.components for c in component.connectors + structure.connectors
+                    if c.unit} | {c.unit for c in structure.connectors if c.unit})
+    if units:
+        element = ET.SubElement(root, _q("ssd:Units"))
+        for unit in units:
+            exponents = unit_exponents(unit) or {}
+            ET.SubElement(ET.SubElement(element, _q("ssc:Unit"), name=unit), _q("ssc:BaseUnit"),
+                          {base: str(exponent) for base, exponent in exponents.items()})
+    experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=_number(structure.start_time),
+                               **({"stopTime": _number(structure.stop_time)} if structure.stop_time is not None else {}))
+    if structure.base_step_s is not None:
+        annotation = ET.SubElement(ET.SubElement(experiment, _q("ssd:Annotations")), _q("ssc:Annotation"),
+                                   type=OSP_ANNOTATION)
+        ET.SubElement(ET.SubElement(annotation, _q("osp:Algorithm")), _q("osp:FixedStepAlgorithm"),
+                      baseStepSize=_number(structure.base_step_s))
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def _value_text(type_: str, value: Value) -> str:
+    if type_ == "Real":
+        return _number(value)
+    if type_ == "Boolean":
+        return "true" if value else "false"
+    return str(int(value)) if type_ == "Integer" else str(value)
+
+
+def ssv_xml(name: str, parameters: dict[str, tuple[str, Value]]) -> bytes:
+    """A parameter set file: ``parameters`` maps each name to (type, value)."""
+    root = ET.Element(_q("ssv:ParameterSet"), version="1.0", name=name)
+    values = ET.SubElement(root, _q("ssv:Parameters"))
+    for parameter, (type_, value) in parameters.items():
+        _typed(ET.SubElement(values, _q("ssv:Parameter"), name=parameter), "ssv", type_, value=_value_text(type_, value))
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+# --------------------------------------------------------------------------- reading
+
+class _Reader:
+    """Reads one package's ssd and the parameter files it binds; errors name ``file`` (the
+    package) and the element (``SystemStructure.ssd: ssd:Component 'plant'``)."""
+
+    def __init__(self, archive: zipfile.ZipFile, file: Path):
+        self.archive, self.file = archive, file
+
+    def fail(self, where: str, reason: str) -> ConfigError:
+        return ConfigError(self.file, where, reason)
+
+    def xml(self, member: str, where: str) -> ET.Element:
+        """A member of the package parsed as XML."""
+        try:
+            data = self.archive.read(member)
+        except KeyError:
+            raise self.fail(where, f"{member!r} is not in the package") from None
+        try:
+            return ET.fromstring(data)
+        except ET.ParseError as err:
+            raise self.fail(member, f"not well-formed XML: {err}") from None
+
+    def member(self, source: str, where: str) -> str:
+        """A ``source`` attribute as a member name: a relative path inside the package."""
+        path = PurePosixPath(source)
+        if not source or "://" in source or source.startswith(("/", "file:")) or ".." in path.parts or "\\" in source:
+            raise self.fail(where, f"source {source!r} is not a relative path inside the package (not supported)")
+        return str(path)
+
+    # -- the ssd ------------------------------------------------------------------------
+    def structure(self) -> SystemStructure:
+        root = self.xml(SSD_NAME, SSD_NAME)
+        if root.tag != _q("ssd:SystemStructureDescription"):
+            raise self.fail(SSD_NAME, f"the root element is {_shown(root.tag)}, not ssd:SystemStructureDescription "
+                                      f"(SSP 1.0, namespace {NS['ssd']})")
+        version = root.get("version", "")
+        if not re.fullmatch(r"[12]\.\d+(-.*)?", version):
+            raise self.fail(SSD_NAME, f"version {version!r} is not supported (SSP 1.x)")
+        systems = root.findall(_q("ssd:System"))
+        if len(systems) != 1:
+            raise self.fail(SSD_NAME, f"needs one ssd:System, has {len(systems)}")
+        system = systems[0]
+        where = f"{SSD_NAME}: ssd:System {system.get('name')!r}"
+        for child in system:
+            if child.tag in (_q("ssd:SignalDictionaries"),):
+                raise self.fail(where, "signal dictionaries (ssd:SignalDictionaries) are not supported")
+        connectors = self.connectors(system, where)
+        components, component_bindings = [], {}
+        elements = system.find(_q("ssd:Elements"))
+        for element in (elements if elements is not None else ()):
+            name = element.get("name", "")
+            at = f"{SSD_NAME}: {_shown(element.tag)} {name!r}"
+            if element.tag == _q("ssd:System"):
+                raise self.fail(at, "nested systems are not supported (one system of FMU components)")
+            if element.tag != _q("ssd:Component"):
+                raise self.fail(at, "not supported (an ssd:Elements entry must be an FMU ssd:Component)")
+            if element.get("type", FMU_TYPE) != FMU_TYPE:
+                raise self.fail(at, f"component type {element.get('type')!r} is not supported (FMUs only: {FMU_TYPE})")
+            if element.get("implementation", "any") == "ModelExchange":
+                raise self.fail(at, "implementation 'ModelExchange' is not supported (co-simulation FMUs)")
+            components.append((name, self.member(element.get("source", ""), at), self.connectors(element, at),
+                               self.step_hint(element, at)))
+            component_bindings[name] = self.bindings(element, at)
+        names = [c[0] for c in components]
+        if len(set(names)) != len(names):
+            raise self.fail(where, "two elements share a name")
+        connections = self.connections(system, where, {name: c for name, _s, c, _h in components}, connectors)
+        system_values = self.bindings(system, where)
+        parameters: dict[str, dict[str, Value]] = {name: dict(component_bindings[name]) for name in names}
+        connector_values = {}
+        for name, value in system_values.items():  # the system's bindings win over its components' own
+            element, dot, variable = name.partition(".")
+            if dot and element in parameters:
+                parameters[element][variable] = value
+            elif any(c.name == name for c in connectors):
+                connector_values[name] = value
+            else:
+                raise self.fail(f"{where}: ssd:ParameterBinding", f"parameter {name!r} names no element or connector "
+                                                                  f"of the system")
+        start, stop, base_step = self.default_experiment(root, system)
+        return SystemStructure(
+            name=root.get("name", ""), system=system.get("name", ""),
+            components=tuple(Component(name, source, conns, hint, parameters[name])
+                             for name, source, conns, hint in components),
+            connections=connections, connectors=connectors, start_time=start, stop_time=stop,
+            base_step_s=base_step, connector_values=connector_values)
+
+    def connectors(self, element: ET.Element, where: str) -> tuple[Connector, ...]:
+        found = []
+        for item in element.findall(f"{_q('ssd:Connectors')}/{_q('ssd:Connector')}"):
+            name, kind = item.get("name", ""), item.get("kind", "")
+            at = f"{where}: ssd:Connector {name!r}"
+            if kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
+                raise self.fail(at, f"kind {kind!r} is not one of input, output, parameter, calculatedParameter, inout")
+            typed = [child for child in item if child.tag.startswith(f"{{{NS['ssc']}}}")]
+            type_name = _shown(typed[0].tag).split(":")[1] if typed else None
+            if type_name in ("Enumeration", "Binary"):
+                type_name = "Integer" if type_name == "Enumeration" else type_name
+            found.append(Connector(name, kind, type_name or "Real", typed[0].get("unit") if typed else None))
+        return tuple(found)
+
+    def step_hint(self, element: ET.Element, where: str) -> float | None:
+        hint = element.find(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}[@type='{OSP_ANNOTATION}']/"
+                            f"{_q('osp:StepSizeHint')}")
+        return None if hint is None else self.seconds(hint.get("value"), f"{where}: osp:StepSizeHint")
+
+    def seconds(self, text: str | None, where: str) -> float:
+        try:
+            value = float(text)
+        except (TypeError, ValueError):
+            raise self.fail(where, f"expected a time in s, got {text!r}") from None
+        if not (math.isfinite(value) and value >= 0):
+            raise self.fail(where, f"expected a finite time >= 0 s, got {text!r}")
+        return value
+
+    def connections(self, system: ET.Element, where: str, components: dict[str, tuple[Connector, ...]],
+                    connectors: tuple[Connector, ...]) -> tuple[Connection, ...]:
+        found = []
+        for item in system.findall(f"{_q('ssd:Connections')}/{_q('ssd:Connection')}"):
+            ends = [(item.get(f"{side}Element") or None, item.get(f"{side}Connector", "")) for side in ("start", "end")]
+            at = f"{where}: ssd:Connection {'.'.join(filter(None, ends[0]))} -> {'.'.join(filter(None, ends[1]))}"
+            for child in item:
+                if child.tag not in (_q("ssd:ConnectionGeometry"), _q("ssd:Annotations")):
+                    raise self.fail(at, f"{_shown(child.tag)} is not supported (connections copy values unchanged)")
+            for element, connector in ends:
+                known = connectors if element is None else components.get(element)
+                if known is None:
+                    raise self.fail(at, f"no element {element!r} in the system")
+                if not any(c.name == connector for c in known):
+                    owner = "the system" if element is None else f"element {element!r}"
+                    raise self.fail(at, f"{owner} has no connector {connector!r}")
+            found.append(Connection(*ends[0], *ends[1]))
+        return tuple(found)
+
+    def default_experiment(self, root: ET.Element, system: ET.Element) -> tuple[float, float | None, float | None]:
+        """Start and stop time (s) and the base step (s) or None."""
+        experiment = root.find(_q("ssd:DefaultExperiment"))
+        where = f"{SSD_NAME}: ssd:DefaultExperiment"
+        start, stop, step = 0.0, None, None
+        if experiment is not None:
+            if experiment.get("startTime") is not None:
+                start = self.seconds(experiment.get("startTime"), where)
+            if experiment.get("stopTime") is not None:
+                stop = self.seconds(experiment.get("stopTime"), where)
+            algorithm = experiment.find(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}[@type='{OSP_ANNOTATION}']/"
+                                        f"{_q('osp:Algorithm')}/{_q('osp:FixedStepAlgorithm')}")
+            if algorithm is not None:
+                step = self.seconds(algorithm.get("baseStepSize"), f"{where}: osp:FixedStepAlgorithm")
+        master = system.find(f".//{_q('oms:FixedStepMaster')}")
+        if step is None and master is not None:
+            step = self.seconds(master.get("stepSize"), f"{SSD_NAME}: oms:FixedStepMaster")
+        return start, stop, step
+
+    # -- parameters ---------------------------------------------------------------------
+    def bindings(self, element: ET.Element, where: str) -> dict[str, Value]:
+        """The values an element's parameter bindings give, by name (later bindings win)."""
+        values: dict[str, Value] = {}
+        for binding in element.findall(f"{_q('ssd:ParameterBindings')}/{_q('ssd:ParameterBinding')}"):
+            at = f"{where}: ssd:ParameterBinding"
+            if binding.get("type", "application/x-ssp-parameter-set") != "application/x-ssp-parameter-set":
+                raise self.fail(at, f"parameter source type {binding.get('type')!r} is not supported (SSV only)")
+            inline = binding.find(f"{_q('ssd:ParameterValues')}/{_q('ssv:ParameterSet')}")
+            if binding.get("source") is not None:
+                member = self.member(binding.get("source"), at)
+                parameter_set, at = self.xml(member, at), f"{member}: ssv:ParameterSet"
+            elif inline is not None:
+                parameter_set = inline
+            else:
+                raise self.fail(at, "neither a source nor inline ssd:ParameterValues")
+            parameters = self.parameter_set(parameter_set, at)
+            prefix = binding.get("prefix", "")
+            parameters = {name[len(prefix):]: value for name, value in parameters.items() if name.startswith(prefix)}
+            mapping = binding.find(_q("ssd:ParameterMapping"))
+            if mapping is not None:
+                parameters = self.mapped(parameters, mapping, where)
+            values.update({name: value for name, (_type, value) in parameters.items()})
+        return values
+
+    def parameter_set(self, root: ET.Element, where: str) -> dict[str, tuple[str, Value]]:
+        if root.tag != _q("ssv:ParameterSet"):
+            raise self.fail(where, f"the root element is {_shown(root.tag)}, not ssv:ParameterSet")
+        found: dict[str, tuple[str, Value]] = {}
+        for item in root.findall(f"{_q('ssv:Parameters')}/{_q('ssv:Parameter')}"):
+            name = item.get("name", "")
+            at = f"{where}: ssv:Parameter {name!r}"
+            typed = [child for child in item if child.tag.startswith(f"{{{NS['ssv']}}}")]
+            if not typed:
+                raise self.fail(at, "has no value (ssv:Real, ssv:Integer, ssv:Boolean or ssv:String)")
+            type_name = _shown(typed[0].tag).split(":")[1]
+            if type_name not in TYPES:
+                raise self.fail(at, f"ssv:{type_name} values are not supported (Real, Integer, Boolean, String)")
+            found[name] = (type_name, self.value(type_name, typed[0].get("value"), at))
+        return found
+
+    def value(self, type_: str, text: str | None, where: str) -> Value:
+        try:
+            if type_ == "Real":
+                return float(text)
+            if type_ == "Integer":
+                return int(text)
+            if type_ == "Boolean":
+                return {"true": True, "false": False, "1": True, "0": False}[text.strip()]
+        except (TypeError, ValueError, KeyError, AttributeError):
+            raise self.fail(where, f"{text!r} is not an xs:{type_.lower() if type_ != 'Real' else 'double'}") from None
+        if text is None:
+            raise self.fail(where, "has no value attribute")
+        return text
+
+    def mapped(self, parameters: dict[str, tuple[str, Value]], mapping: ET.Element,
+               where: str) -> dict[str, tuple[str, Value]]:
+        """``parameters`` renamed (and transformed) by an SSM mapping; an entry it does not map
+        keeps its name."""
+        at = f"{where}: ssd:ParameterMapping"
+        if mapping.get("source") is not None:
+            member = self.member(mapping.get("source"), at)
+            root, at = self.xml(member, at), member
+        else:
+            root = mapping.find(_q("ssm:ParameterMapping"))
+        if root is None or root.tag != _q("ssm:ParameterMapping"):
+            raise self.fail(at, "no ssm:ParameterMapping (a source file or inline)")
+        result = dict(parameters)
+        for entry in root.findall(_q("ssm:MappingEntry")):
+            source, target = entry.get("source", ""), entry.get("target", "")
+            entry_at = f"{at}: ssm:MappingEntry {source!r}"
+            if source not in parameters:
+                continue  # a mapping may name parameters this set does not give
+            type_, value = result.pop(source)
+            transformations = [child for child in entry if child.tag.startswith(f"{{{NS['ssc']}}}")]
+            for transformation in transformations:
+                if transformation.tag != _q("ssc:LinearTransformation") or type_ != "Real":
+                    raise self.fail(entry_at, f"{_shown(transformation.tag)} on a {type_} parameter is not supported "
+                                              "(ssc:LinearTransformation of Real values only)")
+                factor = self.value("Real", transformation.get("factor", "1"), entry_at)
+                offset = self.value("Real", transformation.get("offset", "0"), entry_at)
+                value = value * factor + offset
+            result[target] = (type_, value)
+        return result
+
+
+def read_ssd(archive: zipfile.ZipFile, file: Path) -> SystemStructure:
+    """The system structure of the package ``archive`` (the file ``file``), every parameter
+    binding resolved into start values (:class:`Component` ``parameters``, the system's
+    ``connector_values``); :class:`ConfigError` for what is not supported."""
+    return _Reader(archive, file).structure()
