@@ -160,7 +160,7 @@ def _array_size(variable) -> int:
     return size
 
 
-def _group_ports(variables) -> "OrderedDict[str, list]":
+def group_ports(variables) -> "OrderedDict[str, list]":
     """Map port name → variables in element order, ports in declaration order (``x[1]..x[n]``
     → port ``x``; an FMI 3.0 array variable of n elements → a port of its name holding the
     variable n times)."""
@@ -401,7 +401,7 @@ class FmuBlock(Block):
                 self.unported.append(v.name)  # settable by a start value (an input), not a port
                 continue
             (ports_in if v.causality == "input" else ports_out).append(v)
-        inputs, outputs = _group_ports(ports_in), _group_ports(ports_out)
+        inputs, outputs = group_ports(ports_in), group_ports(ports_out)
         self.allocate_ports(
             tuple(Port(n, len(vs), _port_unit(vs), vs[0].description or "") for n, vs in inputs.items()),
             tuple(Port(n, len(vs), _port_unit(vs), vs[0].description or "") for n, vs in outputs.items()),

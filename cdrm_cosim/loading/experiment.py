@@ -17,6 +17,10 @@
                    records it under other column names), decimation (ticks) or interval (s, a
                    multiple of the base tick)
 
+``ssp = "system.ssp"`` at the top takes the blocks and connections of an SSP package (its FMU
+components and their connections, :mod:`cdrm_cosim.ssp.load`); ``[blocks.NAME]`` then gives a
+component's period or start values, ``[outputs]`` what is recorded. ``load_experiment("X.ssp")``
+loads a package alone (its default experiment's stop time and step sizes).
 ``extends = "other.toml"`` at the top takes every value from that experiment (a path relative
 to this file) and overrides what this file sets. Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
 runs; nothing in the file is evaluated as code.
@@ -44,12 +48,14 @@ from cdrm_cosim.orchestrator.schedule import Connection, ScheduleError, base_tic
 from cdrm_cosim.orchestrator.simulation import Event, Simulation
 from cdrm_cosim.loading.plant_groups import (PlantGroup, PlantSection, build_plant, fmu_variable_refusal, period_s,
                                      time_s)
+from cdrm_cosim.ssp.load import ssp_table
 from plant_models.catalog import ensure_plant_fmu, plant_names
 from plant_models.datafiles import (ConfigError, at_most, checked, deep_merge, from_table, non_negative, positive,
                                     read_toml_extending, shown, valid_name)
 from plant_models.fmugen import CompilerNotFoundError
 
-_SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_]\w*)\s*$")
+#: ``block.port``: a port name may have dots (an FMU's ``consumerFeed.p``; a block name has none)
+_SIGNAL = re.compile(r"^\s*([A-Za-z_][\w-]*)\.([A-Za-z_](?:[\w.]*\w)?)\s*$")
 _RENAMED = re.compile(r"^(?P<signal>.*?)\s+as\s+(?P<name>.*)$")
 
 
@@ -533,7 +539,9 @@ def load_experiment(path: str | Path, overrides: list[str] = (), fidelity: str |
     """Read, validate and build an experiment; raises ConfigError on any problem.
     ``fidelity`` runs every plant at that level, wired as the experiment declares it."""
     path = Path(path)
-    raw = read_toml_extending(path, lambda name, directory: directory / name)
+    raw = {"ssp": path.name} if path.suffix == ".ssp" else read_toml_extending(path, lambda name, directory: directory / name)
+    if "ssp" in raw:  # an SSP package's components and connections as blocks and connections
+        raw = ssp_table(raw, path)
     table = apply_overrides(raw, list(overrides), path)
     _check_shapes(table, path)
     variants = table.get("variants", {})

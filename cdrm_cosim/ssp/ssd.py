@@ -305,9 +305,7 @@ class _Reader:
                 parameters[element][variable] = value
             elif any(c.name == name for c in connectors):
                 connector_values[name] = value
-            else:
-                raise self.fail(f"{where}: ssd:ParameterBinding", f"parameter {name!r} names no element or connector "
-                                                                  f"of the system")
+            # a parameter naming nothing of the system is ignored, as SSP lets tools do (libcosim too)
         start, stop, base_step = self.default_experiment(root, system)
         return SystemStructure(
             name=root.get("name", ""), system=system.get("name", ""),
@@ -439,7 +437,8 @@ class _Reader:
 
     def mapped(self, parameters: dict[str, tuple[str, Value]], mapping: ET.Element,
                where: str) -> dict[str, tuple[str, Value]]:
-        """``parameters`` renamed (and transformed) by an SSM mapping; an entry it does not map
+        """``parameters`` renamed (and transformed) by an SSM mapping: each entry gives its target the
+        value of its source (one source may feed several targets); a parameter it does not map
         keeps its name."""
         at = f"{where}: ssd:ParameterMapping"
         if mapping.get("source") is not None:
@@ -449,13 +448,13 @@ class _Reader:
             root = mapping.find(_q("ssm:ParameterMapping"))
         if root is None or root.tag != _q("ssm:ParameterMapping"):
             raise self.fail(at, "no ssm:ParameterMapping (a source file or inline)")
-        result = dict(parameters)
+        targets: dict[str, tuple[str, Value]] = {}
         for entry in root.findall(_q("ssm:MappingEntry")):
             source, target = entry.get("source", ""), entry.get("target", "")
             entry_at = f"{at}: ssm:MappingEntry {source!r}"
             if source not in parameters:
                 continue  # a mapping may name parameters this set does not give
-            type_, value = result.pop(source)
+            type_, value = parameters[source]
             transformations = [child for child in entry if child.tag.startswith(f"{{{NS['ssc']}}}")]
             for transformation in transformations:
                 if transformation.tag != _q("ssc:LinearTransformation") or type_ != "Real":
@@ -464,8 +463,9 @@ class _Reader:
                 factor = self.value("Real", transformation.get("factor", "1"), entry_at)
                 offset = self.value("Real", transformation.get("offset", "0"), entry_at)
                 value = value * factor + offset
-            result[target] = (type_, value)
-        return result
+            targets[target] = (type_, value)
+        sources = {entry.get("source") for entry in root.findall(_q("ssm:MappingEntry"))}
+        return {**{name: value for name, value in parameters.items() if name not in sources}, **targets}
 
 
 def read_ssd(archive: zipfile.ZipFile, file: Path) -> SystemStructure:
