@@ -271,10 +271,10 @@ class _Reader:
         if len(systems) != 1:
             raise self.fail(SSD_NAME, f"needs one ssd:System, has {len(systems)}")
         system = systems[0]
-        where = f"{SSD_NAME}: ssd:System {system.get('name')!r}"
-        for child in system:
-            if child.tag in (_q("ssd:SignalDictionaries"),):
-                raise self.fail(where, "signal dictionaries (ssd:SignalDictionaries) are not supported")
+        if system.find(_q("ssd:SignalDictionaries")) is not None:
+            raise self.fail(f"{SSD_NAME}: ssd:System {system.get('name')!r}",
+                            "signal dictionaries (ssd:SignalDictionaries) are not supported")
+        where = SSD_NAME  # the elements of the one system are named without it (messages stay short)
         connectors = self.connectors(system, where)
         components, component_bindings = [], {}
         elements = system.find(_q("ssd:Elements"))

@@ -1,0 +1,355 @@
+"""SSP 1.0 export and import (docs/ssp.md), checked against independent routes: FMPy's SSD reader
+(which validates against the SSP 1.0 schemas) and SSP simulation, libcosim's SSP loader, a
+re-read of the files, and SSP packages from OMSimulator's public test suite.
+
+Step semantics compared: our Jacobi coupling reads, at each tick t, the outputs published at t
+and steps every FMU from t to t + h; libcosim's fixed-step algorithm does the same, so its
+values after step k equal our row k. FMPy's ``simulate_ssp`` steps every component with the
+inputs left by the previous step's transfer (all connectors start at 0.0, not at the FMUs'
+initial outputs) and records the values after the step under the step's start time, so its
+row k equals our row k + 1 when every connected output starts at 0 (the velocity coupling of
+the two-plant system below; FMPy also drives every unconnected input with 0.0 and does not
+apply parameter bindings itself: it gets the same values through ``parameter_set``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd, read_ssv
+
+import cdrm_cosim
+from cdrm_cosim.loading.experiment import load_experiment
+from cdrm_cosim.ssp.export import export_ssp
+from cdrm_cosim.ssp.ssd import read_ssd as our_read_ssd
+
+REPO = Path(__file__).resolve().parents[1]
+OMSIMULATOR = Path(os.environ.get("OMSIMULATOR_MIRROR", "/work/.mirror/OpenModelica+OMSimulator/repo"))
+
+#: two generated mass-spring-damper plants, each driven by the other's velocity (a 1 N s/m
+#: damper coupling): an all-FMU system whose connected outputs start at 0 (see the docstring)
+TWO_PLANTS = """\
+connections = ["a.velocity -> b.force", "b.velocity -> a.force"]
+
+[experiment]
+name = "two_plants"
+duration = 1.0
+
+[blocks.a]
+plant = "examples/mass_spring_damper"
+period = 0.001
+start = { x0 = 0.1 }
+
+[blocks.b]
+plant = "examples/mass_spring_damper"
+period = 0.001
+start = { k = 50.0, c = 0.5 }
+"""
+
+
+def _cli(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO, **kwargs)
+
+
+def _one_line_error(done, *fragments):
+    assert done.returncode == 2, (done.returncode, done.stdout, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in done.stderr, done.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def two_plants(tmp_path_factory):
+    """The two-plant experiment, its SSP export and our run of the experiment (1 s, 1 ms)."""
+    directory = tmp_path_factory.mktemp("two_plants")
+    toml = directory / "two_plants.toml"
+    toml.write_text(TWO_PLANTS)
+    ssp = export_ssp(load_experiment(toml), directory / "two_plants.ssp").path
+    ours = cdrm_cosim.run(toml, out=directory / "run_toml", jobs=1).results
+    return toml, ssp, ours
+
+
+def _connections(ssd) -> set[tuple]:
+    return {(c.startElement, c.startConnector, c.endElement, c.endConnector) for c in ssd.system.connections}
+
+
+# --------------------------------------------------------------------------- export, read back
+
+
+def test_export_pid_mass_spring_leaves_the_python_blocks_out_as_open_connectors(tmp_path):
+    out = tmp_path / "pid.ssp"
+    done = _cli("export-ssp", "experiments/pid_mass_spring.toml", "--out", out)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.strip().splitlines()
+    assert [line.split(":")[0] for line in lines[:2]] == ["left out reference", "left out controller"]
+    assert lines[2].startswith(f"wrote {out}: 1 FMU components (plant), 2 connections")
+    ssd = read_ssd(str(out))  # FMPy validates the ssd against the SSP 1.0 schema
+    assert [(e.name, e.source) for e in ssd.system.elements] == [("plant", "resources/plant.fmu")]
+    assert _connections(ssd) == {("plant", "position", None, "plant_position"),
+                                 (None, "controller_command", "plant", "force")}
+    assert {(c.name, c.kind) for c in ssd.system.connectors} == {("plant_position", "output"),
+                                                                ("controller_command", "input")}
+    plant = ssd.system.elements[0]
+    kinds = {c.name: c.kind for c in plant.connectors}
+    assert kinds["force"] == "input" and kinds["position"] == "output" and kinds["x0"] == "parameter"
+    experiment = load_experiment(REPO / "experiments/pid_mass_spring.toml")
+    with zipfile.ZipFile(out) as archive:
+        assert archive.read("resources/plant.fmu") == experiment.block("plant").path.read_bytes()
+        structure = our_read_ssd(archive, out)
+    parameters = read_ssv(str(out), "resources/plant.ssv").parameters  # FMPy validates the SSV too
+    assert [(p.name, p.type, float(p.value)) for p in parameters] == [("x0", "Real", 0.1)]
+    units = {c.name: c.unit for c in structure.components[0].connectors}
+    assert units["force"] == "N" and units["position"] == "m" and units["acceleration"] == "m/s2"
+    assert (structure.stop_time, structure.base_step_s, structure.components[0].step_s) == (2.0, 0.001, 0.001)
+
+
+def test_export_of_an_all_fmu_experiment_reads_back(two_plants):
+    _toml, ssp, _ours = two_plants
+    ssd = read_ssd(str(ssp))
+    assert [e.name for e in ssd.system.elements] == ["a", "b"]
+    assert _connections(ssd) == {("a", "velocity", "b", "force"), ("b", "velocity", "a", "force")}
+    assert ssd.system.connectors == []
+    assert {p.name: float(p.value) for p in read_ssv(str(ssp), "resources/a.ssv").parameters} == {"x0": 0.1}
+    assert {p.name: float(p.value) for p in read_ssv(str(ssp), "resources/b.ssv").parameters} == {"k": 50.0, "c": 0.5}
+    with zipfile.ZipFile(ssp) as archive:  # FMPy's reader leaves the default experiment out: ours reads it
+        structure = our_read_ssd(archive, ssp)
+    assert (structure.stop_time, structure.base_step_s) == (1.0, 0.001)
+    assert [(c.name, c.step_s, c.parameters) for c in structure.components] == [
+        ("a", 0.001, {"x0": 0.1}), ("b", 0.001, {"k": 50.0, "c": 0.5})]
+
+
+# --------------------------------------------------------------------------- runs compared
+
+
+def test_our_import_of_the_ssp_reproduces_our_run_bitwise(two_plants, tmp_path):
+    _toml, ssp, ours = two_plants
+    imported = cdrm_cosim.run(ssp, out=tmp_path / "run_ssp", jobs=1)
+    assert imported.status == "complete"
+    assert (tmp_path / "run_ssp" / "results.csv").read_bytes() == (ssp.parent / "run_toml" / "results.csv").read_bytes()
+    assert imported.units["a.position"] == "m"
+
+
+def test_fmpy_simulate_ssp_equals_our_run(two_plants):
+    """FMPy's row k (values after the step from k h) against our row k + 1; start values through
+    ``parameter_set`` with FMPy's component-path names (it applies no binding itself)."""
+    _toml, ssp, ours = two_plants
+    parameters = [Parameter(name=f"{c}.{p.name}", type=p.type, value=float(p.value))
+                  for c in ("a", "b") for p in read_ssv(str(ssp), f"resources/{c}.ssv").parameters]
+    result = simulate_ssp(str(ssp), stop_time=1.0, step_size=1e-3, parameter_set=ParameterSet(parameters=parameters))
+    assert len(result) == 1000
+    for column, ours_column in (("a.position", "a.position"), ("a.velocity", "a.velocity"),
+                                ("b.position", "b.position"), ("b.velocity", "b.velocity"),
+                                ("b.force", "a.velocity"), ("a.force", "b.velocity")):
+        difference = np.abs(result[column] - ours[ours_column].to_numpy()[1:1001]).max()
+        assert difference <= 1e-12, (column, difference)
+    assert np.abs(ours["b.position"]).max() > 0.05  # the coupling moves b
+
+
+_LIBCOSIM = """
+import json, sys
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.ERROR)
+execution = CosimExecution.from_ssp_file(sys.argv[1])  # step sizes from the package's OSP annotations
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+columns = json.loads(sys.argv[2])
+refs = {}
+for name, variable in columns:
+    refs[(name, variable)] = next(v.reference for v in execution.slave_variables(slaves[name]) if v.name.decode() == variable)
+rows = []
+for _ in range(int(sys.argv[3])):
+    execution.step(1)
+    rows.append([execution.status().current_time] +
+                [observer.last_real_values(slaves[n], [refs[(n, v)]])[0] for n, v in columns])
+print(json.dumps(rows))
+"""
+
+
+def test_libcosim_runs_the_exported_ssp_as_we_do(two_plants, tmp_path):
+    """libcosim's SSP loader reads the package itself (components, connections, the bound SSV
+    files, the osp:StepSizeHint and base step); its values after step k equal our row k."""
+    _toml, ssp, ours = two_plants
+    script = tmp_path / "libcosim_ssp.py"
+    script.write_text(_LIBCOSIM)
+    columns = [["a", "position"], ["a", "velocity"], ["b", "position"], ["b", "velocity"]]
+    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(columns), "1000"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    np.testing.assert_array_equal(rows[:, 0], np.arange(1, 1001) * 1_000_000)  # ns
+    for i, (name, variable) in enumerate(columns):
+        difference = np.abs(rows[:, i + 1] - ours[f"{name}.{variable}"].to_numpy()[1:1001]).max()
+        assert difference <= 1e-12, (name, variable, difference)
+
+
+def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plants, tmp_path):
+    _toml, ssp, ours = two_plants
+    experiment = tmp_path / "from_ssp.toml"
+    experiment.write_text(f'ssp = "{ssp}"\n\n[experiment]\nname = "from_ssp"\nduration = 0.5\n\n'
+                          '[blocks.b]\nperiod = 0.001\nstart = { k = 50.0 }\n\n[outputs]\nsignals = ["b.position"]\n')
+    run = cdrm_cosim.run(experiment, out=tmp_path / "run", jobs=1)
+    assert list(run.results.columns) == ["time", "b.position"] and len(run.results) == 501
+    np.testing.assert_array_equal(run.results["b.position"], ours["b.position"][:501])
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def _edited(ssp: Path, out: Path, old: str, new: str) -> Path:
+    """``ssp`` with ``old`` replaced by ``new`` in its ssd."""
+    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(out, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                assert old in text
+                data = text.replace(old, new, 1).encode()
+            target.writestr(item, data)
+    return out
+
+
+def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path):
+    _one_line_error(_cli("run", tmp_path / "none.ssp", "--out", tmp_path / "r"), "none.ssp", "file not found")
+    garbled = tmp_path / "garbled.ssp"
+    garbled.write_bytes(b"PK\x03\x04 not really a zip")
+    _one_line_error(_cli("run", garbled, "--out", tmp_path / "r"), "garbled.ssp", "not an SSP package")
+    broken = _edited(two_plants[1], tmp_path / "broken.ssp", "</ssd:System>", "</ssd:Sys>")
+    _one_line_error(_cli("run", broken, "--out", tmp_path / "r"), "broken.ssp: SystemStructure.ssd",
+                    "not well-formed XML")
+
+
+@pytest.mark.parametrize("old, new, fragments", [
+    ("<ssd:Connections>", '<ssd:SignalDictionaries><ssd:SignalDictionary name="d" /></ssd:SignalDictionaries>'
+                          "<ssd:Connections>",
+     ("ssd:System 'two_plants'", "signal dictionaries (ssd:SignalDictionaries) are not supported")),
+    ("</ssd:Elements>", '<ssd:System name="inner" /></ssd:Elements>',
+     ("SystemStructure.ssd: ssd:System 'inner'", "nested systems are not supported")),
+    ('type="application/x-fmu-sharedlibrary" source="resources/b.fmu"',
+     'type="application/x-ssp-definition" source="resources/b.fmu"',
+     ("ssd:Component 'b'", "component type 'application/x-ssp-definition' is not supported")),
+    ('startConnector="velocity" endElement="b"', 'startConnector="speed" endElement="b"',
+     ("ssd:Connection a.speed -> b.force", "element 'a' has no connector 'speed'")),
+    ('endElement="a" endConnector="force" />',
+     'endElement="a" endConnector="force"><ssc:LinearTransformation factor="2" /></ssd:Connection>',
+     ("ssd:Connection b.velocity -> a.force", "ssc:LinearTransformation is not supported")),
+])
+def test_unsupported_or_wrong_elements_are_one_line_errors(two_plants, tmp_path, old, new, fragments):
+    bad = _edited(two_plants[1], tmp_path / "bad.ssp", old, new)
+    _one_line_error(_cli("run", bad, "--out", tmp_path / "r"), "bad.ssp: SystemStructure.ssd", *fragments)
+
+
+def test_a_package_without_step_sizes_needs_them_from_an_experiment_file(two_plants, tmp_path):
+    ssp = two_plants[1]
+    stepless = tmp_path / "stepless.ssp"
+    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(stepless, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "SystemStructure.ssd":
+                text = data.decode()
+                for hint in ('<osp:StepSizeHint value="0.001" />', '<osp:FixedStepAlgorithm baseStepSize="0.001" />'):
+                    text = text.replace(hint, "")
+                data = text.encode()
+            target.writestr(item, data)
+    _one_line_error(_cli("run", stepless, "--out", tmp_path / "r"), "stepless.ssp: SystemStructure.ssd: "
+                    "ssd:Component 'a'", "no step size")
+    experiment = tmp_path / "steps.toml"
+    experiment.write_text(f'ssp = "stepless.ssp"\n\n[experiment]\nname = "steps"\nduration = 0.01\n\n'
+                          "[blocks.a]\nperiod = 0.001\n\n[blocks.b]\nperiod = 0.001\n")
+    assert cdrm_cosim.run(experiment, out=tmp_path / "run", jobs=1).status == "complete"
+
+
+# --------------------------------------------------------------------------- other tools' packages
+
+
+@pytest.fixture(scope="module")
+def omsimulator(tmp_path_factory):
+    """A function packing one of OMSimulator's test-suite SSP directories
+    (``testsuite/tests/resources/NAME``) from its git mirror into a .ssp; skips without the
+    mirror (``fetch github:OpenModelica/OMSimulator``, or OMSIMULATOR_MIRROR=path of a bare clone)."""
+    if not (OMSIMULATOR / "HEAD").is_file():
+        pytest.skip(f"no OMSimulator git mirror at {OMSIMULATOR} (fetch github:OpenModelica/OMSimulator, or set "
+                    "OMSIMULATOR_MIRROR)")
+    directory = tmp_path_factory.mktemp("omsimulator")
+    git = ["git", f"--git-dir={OMSIMULATOR}"]
+
+    def pack(name: str) -> Path:
+        prefix = f"testsuite/tests/resources/{name}/"
+        files = subprocess.run(git + ["ls-tree", "-r", "--name-only", "HEAD", prefix], capture_output=True, text=True,
+                               check=True).stdout.split()
+        out = directory / f"{name}.ssp"
+        with zipfile.ZipFile(out, "w") as archive:
+            for file in files:
+                archive.writestr(file[len(prefix):], subprocess.run(git + ["show", f"HEAD:{file}"], capture_output=True,
+                                                                    check=True).stdout)
+        return out
+
+    return pack
+
+
+@pytest.mark.parametrize("name", ["toplevelparameter1", "toplevelparameter2"])
+def test_omsimulator_packages_run_with_the_parameters_fmpy_reads(omsimulator, tmp_path, name):
+    """The packages of OMSimulator's suite with linux64 FMUs that we run: one adder FMU
+    (y = k1 u1 + k2 u2) with parameters bound at the system (an SSV file, or inline) and at
+    the component; the system's binding wins (k1 = -200, not the component's 10). The values
+    we run with are the system set's as FMPy reads it; the output is their arithmetic with the
+    inputs' start values an experiment file gives. FMPy 0.3.32 cannot run these packages: its
+    ``get_connections`` fails on a component input that nothing connects (u1, u2)."""
+    ssp = omsimulator(name)
+    ssd = read_ssd(str(ssp))
+    binding = ssd.system.parameterBindings[0]
+    system_set = read_ssv(str(ssp), binding.source).parameters if binding.source else binding.parameterValues[0].parameters
+    k = {p.name.split(".", 1)[1]: float(p.value) for p in system_set if p.name.startswith("addP.")}
+    assert k["k1"] == -200.0
+    with pytest.raises(UnboundLocalError):
+        simulate_ssp(str(ssp), stop_time=1.0, step_size=1e-3, parameter_set=ParameterSet(parameters=system_set))
+    run = cdrm_cosim.run(ssp, out=tmp_path / "run", jobs=1)
+    assert run.status == "complete" and len(run.results) == 1001  # stopTime 1 s, oms:FixedStepMaster 1 ms
+    assert run.metadata["blocks"]["addP"]["start_values"] == k
+    experiment = tmp_path / "inputs.toml"
+    experiment.write_text(f'ssp = "{ssp}"\n\n[blocks.addP]\nstart = {{ u1 = 1.5, u2 = -0.25 }}\n')
+    results = cdrm_cosim.run(experiment, out=tmp_path / "inputs", jobs=1).results
+    assert (results["addP.y"] == k["k1"] * 1.5 + k["k2"] * -0.25).all()
+
+
+def test_an_omsimulator_parameter_mapping_is_applied(omsimulator, tmp_path):
+    """LinearTransformation3: an SSV bound at the system through an SSM mapping with linear
+    transformations (Gain1.u = 2 v + 10 = 14, Gain1.k = 4 v + 5 = 13 for v = 2), no step size
+    in the package (given by an experiment file). FMPy cannot read it (its ssd says version
+    2.0, which FMPy's SSP 1.0 schema refuses), so the check is the arithmetic: Gain1.y = 182,
+    and Add1.y = 1·Gain1.y + 1·0 from the first step on."""
+    ssp = omsimulator("LinearTransformation3")
+    with pytest.raises(Exception, match="Failed to validate"):
+        read_ssd(str(ssp))
+    experiment = tmp_path / "mapped.toml"
+    experiment.write_text(f'ssp = "{ssp}"\n\n[blocks.Add1]\nperiod = 0.01\n\n[blocks.Gain1]\nperiod = 0.01\n')
+    results = cdrm_cosim.run(experiment, out=tmp_path / "run", jobs=1).results
+    assert (results["Gain1.y"] == 182.0).all()
+    assert results["Add1.y"].iloc[0] == 0.0 and (results["Add1.y"].iloc[1:] == 182.0).all()
+
+
+@pytest.mark.parametrize("name, fragments", [
+    ("LinearTransformation", ("ssd:Connection Gain1.y -> Add1.u1", "ssc:LinearTransformation is not supported")),
+    ("import_export_parameters1", ("ssd:System 'foo'", "nested systems are not supported")),
+    ("dcmotor", ("ssd:System 'SuT'", "nested systems are not supported")),
+    ("embrace", ("blocks.ECS_SW.fmu", "Failed to validate modelDescription.xml")),
+    ("replaceSubmodel4", ("blocks.B.fmu", "no binary for this platform")),
+    ("LOC", ("ssd:Component 'System'", "is not in the package")),
+])
+def test_omsimulator_packages_we_refuse_say_why(omsimulator, tmp_path, name, fragments):
+    ssp = omsimulator(name)
+    _one_line_error(_cli("run", ssp, "--out", tmp_path / "r", "--no-figures"), f"{name}.ssp", *fragments)
