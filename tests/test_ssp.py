@@ -22,7 +22,6 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd, read_ssv
@@ -211,26 +210,28 @@ def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plan
 
 
 def _edited(ssp: Path, out: Path, old: str, new: str) -> Path:
-    """``ssp`` with ``old`` replaced by ``new`` in its ssd."""
+    """``ssp`` with every ``old`` replaced by ``new`` in its ssd."""
     with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(out, "w") as target:
         for item in source.infolist():
             data = source.read(item)
             if item.filename == "SystemStructure.ssd":
                 text = data.decode()
                 assert old in text
-                data = text.replace(old, new, 1).encode()
+                data = text.replace(old, new).encode()
             target.writestr(item, data)
     return out
 
 
-def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path):
-    _one_line_error(_cli("run", tmp_path / "none.ssp", "--out", tmp_path / "r"), "none.ssp", "file not found")
-    garbled = tmp_path / "garbled.ssp"
-    garbled.write_bytes(b"PK\x03\x04 not really a zip")
-    _one_line_error(_cli("run", garbled, "--out", tmp_path / "r"), "garbled.ssp", "not an SSP package")
-    broken = _edited(two_plants[1], tmp_path / "broken.ssp", "</ssd:System>", "</ssd:Sys>")
-    _one_line_error(_cli("run", broken, "--out", tmp_path / "r"), "broken.ssp: SystemStructure.ssd",
-                    "not well-formed XML")
+@pytest.mark.parametrize("case", ["missing", "garbled", "broken"])
+def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path, case):
+    ssp = tmp_path / f"{case}.ssp"
+    if case == "garbled":
+        ssp.write_bytes(b"PK\x03\x04 not really a zip")
+    elif case == "broken":
+        _edited(two_plants[1], ssp, "</ssd:System>", "</ssd:Sys>")
+    expected = {"missing": ("missing.ssp", "file not found"), "garbled": ("garbled.ssp", "not an SSP package"),
+                "broken": ("broken.ssp: SystemStructure.ssd", "not well-formed XML")}[case]
+    _one_line_error(_cli("run", ssp, "--out", tmp_path / "r"), *expected)
 
 
 @pytest.mark.parametrize("old, new, fragments", [
@@ -254,21 +255,12 @@ def test_unsupported_or_wrong_elements_are_one_line_errors(two_plants, tmp_path,
 
 
 def test_a_package_without_step_sizes_needs_them_from_an_experiment_file(two_plants, tmp_path):
-    ssp = two_plants[1]
-    stepless = tmp_path / "stepless.ssp"
-    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(stepless, "w") as target:
-        for item in source.infolist():
-            data = source.read(item)
-            if item.filename == "SystemStructure.ssd":
-                text = data.decode()
-                for hint in ('<osp:StepSizeHint value="0.001" />', '<osp:FixedStepAlgorithm baseStepSize="0.001" />'):
-                    text = text.replace(hint, "")
-                data = text.encode()
-            target.writestr(item, data)
+    hinted = _edited(two_plants[1], tmp_path / "hinted.ssp", '<osp:FixedStepAlgorithm baseStepSize="0.001" />', "")
+    stepless = _edited(hinted, tmp_path / "stepless.ssp", '<osp:StepSizeHint value="0.001" />', "")
     _one_line_error(_cli("run", stepless, "--out", tmp_path / "r"), "stepless.ssp: SystemStructure.ssd: "
                     "ssd:Component 'a'", "no step size")
     experiment = tmp_path / "steps.toml"
-    experiment.write_text(f'ssp = "stepless.ssp"\n\n[experiment]\nname = "steps"\nduration = 0.01\n\n'
+    experiment.write_text('ssp = "stepless.ssp"\n\n[experiment]\nname = "steps"\nduration = 0.01\n\n'
                           "[blocks.a]\nperiod = 0.001\n\n[blocks.b]\nperiod = 0.001\n")
     assert cdrm_cosim.run(experiment, out=tmp_path / "run", jobs=1).status == "complete"
 
