@@ -196,6 +196,32 @@ def test_libcosim_runs_the_exported_ssp_as_we_do(two_plants, tmp_path):
         assert difference <= 1e-12, (name, variable, difference)
 
 
+def test_a_split_robot_plant_with_array_ports_runs_in_libcosim_as_we_import_it(tmp_path):
+    """The cdrm8 split plant (arm and drive FMUs joined by 12-element array ports: 88 scalar
+    connections) exported from the joint PID experiment, its Python blocks left out. Our import
+    groups the scalar connections back into ports; libcosim runs the package's FMU-to-FMU
+    connections (its parser refuses connections to the system's own connectors, so its copy
+    goes without the open connectors, which nothing drives in a run of the package alone)."""
+    experiment = load_experiment(REPO / "experiments/cdrm8_pid_joint_torque.toml", ["experiment.duration=0.1"], "split")
+    ssp = export_ssp(experiment, tmp_path / "split.ssp").path
+    ours = cdrm_cosim.run(ssp, out=tmp_path / "run", jobs=1).results
+    with zipfile.ZipFile(ssp) as archive:
+        text = archive.read("SystemStructure.ssd").decode()
+    kept = [line for line in text.splitlines() if "<ssd:Connection " not in line
+            or ("startElement" in line and "endElement" in line)]
+    closed = _edited(ssp, tmp_path / "closed.ssp", text, "\n".join(kept))
+    script = tmp_path / "libcosim_ssp.py"
+    script.write_text(_LIBCOSIM)
+    columns = [["plant_arm", f"q[{k}]"] for k in range(1, 9)] + [["plant_drive", "motor_angle[12]"]]
+    done = subprocess.run([sys.executable, str(script), str(closed), json.dumps(columns), "200"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    for i, (name, variable) in enumerate(columns):
+        np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
+    assert np.abs(ours["plant_arm.q[1]"]).max() > 0.01  # the arm moves (it falls: no torque drives it)
+
+
 def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plants, tmp_path):
     _toml, ssp, ours = two_plants
     experiment = tmp_path / "from_ssp.toml"
