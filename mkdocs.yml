@@ -43,6 +43,7 @@ nav:
       - Architecture: architecture.md
       - Cable layer: cable_layer.md
       - FMUs: fmus.md
+      - SSP packages: ssp.md
       - Elastic catenary: catenary.md
       - Benchmarks: benchmarks.md
   - Development: development.md

@@ -14,7 +14,8 @@ EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 
 def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("experiments", type=Path, nargs="+", metavar="EXPERIMENT",
-                        help="experiment file(s) (TOML), or the name of a shipped one (cdrm-cosim list experiments)")
+                        help="experiment file(s) (TOML) or SSP packages (.ssp), or the name of a shipped experiment "
+                             "(cdrm-cosim list experiments)")
     parser.add_argument("--fidelity", metavar="LEVEL",
                         help="run every robot plant at this fidelity level, wired as the experiment's "
                              "[variants.LEVEL] declares (cdrm-cosim validate lists the declared levels)")
