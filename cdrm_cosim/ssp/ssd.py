@@ -40,7 +40,7 @@ for _prefix, _uri in NS.items():
 SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
-#: the connector types read and written (SSP's ssc:Enumeration and ssc:Binary are refused)
+#: the parameter value types read and written (an ssv:Enumeration or ssv:Binary value is refused)
 TYPES = ("Real", "Integer", "Boolean", "String")
 
 Value = Union[float, int, bool, str]
@@ -61,8 +61,9 @@ def _shown(tag: str) -> str:
 
 @dataclass(frozen=True)
 class Connector:
-    """A component's (or the system's) connector: ``kind`` input/output/parameter, ``type`` one of
-    :data:`TYPES`, ``unit`` its SI unit or None."""
+    """A component's (or the system's) connector: ``kind`` input/output/parameter/…, ``type`` its
+    SSP type (``Real``, ``Integer``, ``Boolean``, ``String`` written; any read, "" for none),
+    ``unit`` its unit or None. The FMU's variables, not these, decide what an import connects."""
 
     name: str
     kind: str
@@ -191,14 +192,14 @@ def ssd_xml(structure: SystemStructure, bindings: dict[str, str]) -> bytes:
                           {k: v for k, v in (("startElement", c.start_element), ("startConnector", c.start_connector),
                                              ("endElement", c.end_element), ("endConnector", c.end_connector))
                            if v is not None})
-    units = sorted({c.unit for component in structure.components for c in component.connectors + structure.connectors
-                    if c.unit} | {c.unit for c in structure.connectors if c.unit})
-    if units:
-        element = ET.SubElement(root, _q("ssd:Units"))
-        for unit in units:
-            exponents = unit_exponents(unit) or {}
-            ET.SubElement(ET.SubElement(element, _q("ssc:Unit"), name=unit), _q("ssc:BaseUnit"),
-                          {base: str(exponent) for base, exponent in exponents.items()})
+    every = structure.connectors + tuple(c for component in structure.components for c in component.connectors)
+    units = {unit: unit_exponents(unit) for unit in sorted({c.unit for c in every if c.unit})}
+    if any(exponents is not None for exponents in units.values()):
+        element = ET.SubElement(root, _q("ssd:Units"))  # (a unit it cannot decompose stays undeclared)
+        for unit, exponents in units.items():
+            if exponents is not None:
+                ET.SubElement(ET.SubElement(element, _q("ssc:Unit"), name=unit), _q("ssc:BaseUnit"),
+                              {base: str(exponent) for base, exponent in exponents.items()})
     experiment = ET.SubElement(root, _q("ssd:DefaultExperiment"), startTime=_number(structure.start_time),
                                **({"stopTime": _number(structure.stop_time)} if structure.stop_time is not None else {}))
     if structure.base_step_s is not None:
@@ -322,10 +323,8 @@ class _Reader:
             if kind not in ("input", "output", "parameter", "calculatedParameter", "inout"):
                 raise self.fail(at, f"kind {kind!r} is not one of input, output, parameter, calculatedParameter, inout")
             typed = [child for child in item if child.tag.startswith(f"{{{NS['ssc']}}}")]
-            type_name = _shown(typed[0].tag).split(":")[1] if typed else None
-            if type_name in ("Enumeration", "Binary"):
-                type_name = "Integer" if type_name == "Enumeration" else type_name
-            found.append(Connector(name, kind, type_name or "Real", typed[0].get("unit") if typed else None))
+            type_name = _shown(typed[0].tag).split(":")[1] if typed else ""
+            found.append(Connector(name, kind, type_name, typed[0].get("unit") if typed else None))
         return tuple(found)
 
     def step_hint(self, element: ET.Element, where: str) -> float | None:
