@@ -280,6 +280,31 @@ def test_unsupported_or_wrong_elements_are_one_line_errors(two_plants, tmp_path,
     _one_line_error(_cli("run", bad, "--out", tmp_path / "r"), "bad.ssp: SystemStructure.ssd", *fragments)
 
 
+def test_a_system_binding_with_prefix_and_inline_mapping_gives_the_same_start_values(two_plants, tmp_path):
+    """b's start values moved from its own SSV file to an inline parameter set on the system
+    (names with a prefix, a name without it left alone, one renamed and scaled by an inline SSM mapping: 2 × 25 N/m = 50 N/m):
+    the package must run exactly as the exported one."""
+    _toml, ssp, _ours = two_plants
+    ssv = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+    ssm = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
+    inline = (f'<ssd:ParameterBindings><ssd:ParameterBinding prefix="set.">'
+              f'<ssd:ParameterValues><ssv:ParameterSet xmlns:ssv="{ssv}" version="1.0" name="p"><ssv:Parameters>'
+              '<ssv:Parameter name="set.b.c"><ssv:Real value="0.5" /></ssv:Parameter>'
+              '<ssv:Parameter name="set.half_k"><ssv:Real value="25" /></ssv:Parameter>'
+              '<ssv:Parameter name="b.m"><ssv:Real value="7" /></ssv:Parameter>'  # no prefix: not applied
+              '</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+              f'<ssd:ParameterMapping><ssm:ParameterMapping xmlns:ssm="{ssm}" version="1.0">'
+              '<ssm:MappingEntry source="half_k" target="b.k"><ssc:LinearTransformation factor="2" offset="0" />'
+              '</ssm:MappingEntry></ssm:ParameterMapping></ssd:ParameterMapping>'
+              "</ssd:ParameterBinding></ssd:ParameterBindings><ssd:Elements>")
+    moved = _edited(_edited(ssp, tmp_path / "unbound.ssp", '<ssd:ParameterBinding type="application/x-ssp-parameter-set" '
+                                                           'source="resources/b.ssv" />', ""),
+                    tmp_path / "moved.ssp", "<ssd:Elements>", inline)
+    run = cdrm_cosim.run(moved, out=tmp_path / "run", jobs=1)
+    assert run.metadata["blocks"]["b"]["start_values"] == {"c": 0.5, "k": 50.0}
+    assert (tmp_path / "run" / "results.csv").read_bytes() == (ssp.parent / "run_toml" / "results.csv").read_bytes()
+
+
 def test_a_package_without_step_sizes_needs_them_from_an_experiment_file(two_plants, tmp_path):
     hinted = _edited(two_plants[1], tmp_path / "hinted.ssp", '<osp:FixedStepAlgorithm baseStepSize="0.001" />', "")
     stepless = _edited(hinted, tmp_path / "stepless.ssp", '<osp:StepSizeHint value="0.001" />', "")
