@@ -22,6 +22,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from fmpy.ssp.simulation import simulate_ssp
 from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd, read_ssv
@@ -30,6 +31,8 @@ import cdrm_cosim
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.ssp.export import export_ssp
 from cdrm_cosim.ssp.ssd import read_ssd as our_read_ssd
+from plant_models.fmugen import build_fmu
+from test_foreign_fmus import typed_plant
 
 REPO = Path(__file__).resolve().parents[1]
 OMSIMULATOR = Path(os.environ.get("OMSIMULATOR_MIRROR", "/work/.mirror/OpenModelica+OMSimulator/repo"))
@@ -220,6 +223,45 @@ def test_a_split_robot_plant_with_array_ports_runs_in_libcosim_as_we_import_it(t
     for i, (name, variable) in enumerate(columns):
         np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
     assert np.abs(ours["plant_arm.q[1]"]).max() > 0.01  # the arm moves (it falls: no torque drives it)
+
+
+def test_a_foreign_fmu_with_typed_variables_exports_and_runs_in_libcosim(tmp_path):
+    """A foreign ``fmu = "…"`` block (fmugen's typed test plant: Integer, Boolean and String
+    parameters, Integer and Boolean ports) closing a loop with a generated plant: its typed
+    connectors and start values reach the package, FMPy reads them back, and libcosim's run
+    equals our import and our run of the experiment. (FMPy's ``simulate_ssp`` would drive the
+    unconnected input ``bias`` with 0.0 and start the loop from 0.0, not from y(0) = 2: other
+    semantics, so not compared here.)"""
+    typed = build_fmu(typed_plant(), tmp_path / "typed")
+    toml = tmp_path / "typed.toml"
+    toml.write_text(f'connections = ["typed.y -> plant.force", "plant.position -> typed.u"]\n\n'
+                    '[experiment]\nname = "typed"\nduration = 0.2\n\n'
+                    f'[blocks.typed]\nfmu = "{typed}"\nperiod = 0.001\n'
+                    'start = { gain = 0.5, count = 3, enabled = true, label = "ssp" }\n\n'
+                    '[blocks.plant]\nplant = "examples/mass_spring_damper"\nperiod = 0.001\n')
+    ssp = export_ssp(load_experiment(toml), tmp_path / "typed.ssp").path
+    kinds = {c.name: c.kind for e in read_ssd(str(ssp)).system.elements if e.name == "typed" for c in e.connectors}
+    assert kinds["count"] == "parameter" and kinds["u"] == "input" and kinds["n_out"] == "output"
+    with zipfile.ZipFile(ssp) as archive:  # FMPy's connectors keep no type: ours do
+        connectors = {c.name: (c.kind, c.type) for c in our_read_ssd(archive, ssp).components[0].connectors}
+    assert connectors["count"] == ("parameter", "Integer") and connectors["enabled"] == ("parameter", "Boolean")
+    assert connectors["label"] == ("parameter", "String") and connectors["n_out"] == ("output", "Integer")
+    assert connectors["b_in"] == ("input", "Boolean") and connectors["y"] == ("output", "Real")
+    assert [(p.name, p.type, p.value) for p in read_ssv(str(ssp), "resources/typed.ssv").parameters] == [
+        ("gain", "Real", "0.5"), ("count", "Integer", "3"), ("enabled", "Boolean", "true"), ("label", "String", "ssp")]
+    ours = cdrm_cosim.run(toml, out=tmp_path / "run_toml", jobs=1).results
+    imported = cdrm_cosim.run(ssp, out=tmp_path / "run_ssp", jobs=1).results
+    pd.testing.assert_frame_equal(imported, ours)
+    assert ours["typed.y"].iloc[0] == 0.5 * 3 * 1 + 0.5  # gain count enabled + bias
+    script = tmp_path / "libcosim_ssp.py"
+    script.write_text(_LIBCOSIM)
+    columns = [["typed", "y"], ["typed", "xo"], ["plant", "position"]]
+    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(columns), "200"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    for i, (name, variable) in enumerate(columns):
+        np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
 
 
 def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plants, tmp_path):
