@@ -117,8 +117,9 @@ def test_export_pid_mass_spring_leaves_the_python_blocks_out_as_open_connectors(
     assert (structure.stop_time, structure.base_step_s, structure.components[0].step_s) == (2.0, 0.001, 0.001)
 
 
-def test_export_of_an_all_fmu_experiment_reads_back(two_plants):
-    _toml, ssp, _ours = two_plants
+def test_export_of_an_all_fmu_experiment_reads_back(two_plants, tmp_path):
+    toml, ssp, _ours = two_plants
+    assert export_ssp(load_experiment(toml), tmp_path / "again.ssp").path.read_bytes() == ssp.read_bytes()
     ssd = read_ssd(str(ssp))
     assert [e.name for e in ssd.system.elements] == ["a", "b"]
     assert _connections(ssd) == {("a", "velocity", "b", "force"), ("b", "velocity", "a", "force")}
@@ -379,8 +380,9 @@ def omsimulator(tmp_path_factory):
         out = directory / f"{name}.ssp"
         with zipfile.ZipFile(out, "w") as archive:
             for file in files:
-                archive.writestr(file[len(prefix):], subprocess.run(git + ["show", f"HEAD:{file}"], capture_output=True,
-                                                                    check=True).stdout)
+                data = subprocess.run(git + ["show", f"HEAD:{file}"], capture_output=True, check=True).stdout
+                # a fixed date: the same package bytes each time (its FMUs are extracted once, by content)
+                archive.writestr(zipfile.ZipInfo(file[len(prefix):], date_time=(1980, 1, 1, 0, 0, 0)), data)
         return out
 
     return pack

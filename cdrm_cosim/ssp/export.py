@@ -35,6 +35,10 @@ _SSP_TYPES = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Boolean": "
               **{f"{s}Int{b}": "Integer" for s in ("", "U") for b in (8, 16, 32, 64)}}
 
 
+#: the date of every member of a written package (zip's earliest)
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
 @dataclass(frozen=True)
 class ExportedSsp:
     """What :func:`export_ssp` wrote: the package, its components and the blocks left out
@@ -148,12 +152,11 @@ def export_ssp(experiment: Experiment, out: Path) -> ExportedSsp:
     handle, temporary = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".part")
     os.close(handle)
     try:
-        with zipfile.ZipFile(temporary, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr(SSD_NAME, ssd_xml(structure, bindings))
-            for component in structure.components:
-                archive.write(fmus[component.name].path, component.source)
-            for member, data in parameter_sets.items():
-                archive.writestr(member, data)
+        members = {SSD_NAME: ssd_xml(structure, bindings),
+                   **{c.source: fmus[c.name].path.read_bytes() for c in structure.components}, **parameter_sets}
+        with zipfile.ZipFile(temporary, "w") as archive:
+            for member, data in members.items():  # a fixed date: the same experiment gives the same bytes
+                archive.writestr(zipfile.ZipInfo(member, date_time=_ZIP_DATE), data, zipfile.ZIP_DEFLATED)
         os.replace(temporary, out)
     finally:
         if os.path.exists(temporary):
