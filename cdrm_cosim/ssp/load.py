@@ -132,13 +132,9 @@ def _name(structure: SystemStructure, ssp: Path) -> str:
     return "ssp"
 
 
-def ssp_table(table: dict, path: Path) -> dict:
-    """The experiment table ``table`` (of the file ``path``) with the package its ``ssp`` key
-    names (a path relative to the file) as blocks and connections (see the module docstring)."""
-    name = table.get("ssp")
-    if not isinstance(name, str):
-        raise ConfigError(path, "ssp", f"must be the path of an .ssp file (a string), got {type(name).__name__}")
-    ssp = path.parent / name  # (``run X.ssp``: the table {"ssp": "X.ssp"} of X.ssp itself)
+def _package(ssp: Path, path: Path) -> tuple[SystemStructure, Path]:
+    """The package's system structure, checked for what a run needs, and the directory its
+    FMUs are extracted to."""
     try:
         archive = zipfile.ZipFile(ssp)
     except FileNotFoundError:
@@ -151,14 +147,37 @@ def ssp_table(table: dict, path: Path) -> dict:
             raise ConfigError(ssp, f"{SSD_NAME}: ssd:DefaultExperiment",
                               f"startTime {structure.start_time:g} s is not supported (runs start at 0 s)")
         for component in structure.components:
+            where = f"{SSD_NAME}: ssd:Component {component.name!r}"
             reason = valid_name(component.name)
             if reason:
-                raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}", f"as a block name: {reason}")
+                raise ConfigError(ssp, where, f"as a block name: {reason}")
             if component.source not in archive.namelist():
-                raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}",
-                                  f"source {component.source!r} is not in the package")
-        directory = _extracted(archive, ssp, sorted({c.source for c in structure.components}))
-    given = table.get("blocks", {}) if isinstance(table.get("blocks"), dict) else {}
+                raise ConfigError(ssp, where, f"source {component.source!r} is not in the package")
+        return structure, _extracted(archive, ssp, sorted({c.source for c in structure.components}))
+
+
+def _period(component: Component, structure: SystemStructure, given: dict, ssp: Path) -> float:
+    """A component's step (s): the experiment file's, else its step-size hint, else the base step."""
+    for period in (given.get("period"), component.step_s, structure.base_step_s):
+        if period is not None:
+            return period
+    raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}",
+                      f"no step size: give [blocks.{component.name}] period in an experiment file with "
+                      f"ssp = \"{ssp.name}\", or an osp:StepSizeHint in the package")
+
+
+def ssp_table(table: dict, path: Path) -> dict:
+    """The experiment table ``table`` (of the file ``path``) with the package its ``ssp`` key
+    names (a path relative to the file) as blocks and connections (see the module docstring)."""
+    name = table.get("ssp")
+    if not isinstance(name, str):
+        raise ConfigError(path, "ssp", f"must be the path of an .ssp file (a string), got {type(name).__name__}")
+    if not isinstance(table.get("connections", []), list):
+        raise ConfigError(path, "connections", f"must be a list, got {type(table['connections']).__name__}")
+    ssp = path.parent / name  # (``run X.ssp``: the table {"ssp": "X.ssp"} of X.ssp itself)
+    structure, directory = _package(ssp, path)
+    given = {block: spec for block, spec in table.get("blocks", {}).items() if isinstance(spec, dict)} \
+        if isinstance(table.get("blocks"), dict) else {}
     inputs = _system_inputs(structure)
     ports, blocks = {}, {}
     for component in structure.components:
@@ -166,26 +185,19 @@ def ssp_table(table: dict, path: Path) -> dict:
         variables = _variables(component, fmu, ssp)
         ports[component.name] = _ports(component, variables, ssp)
         names = {v.name for v in variables}
+        # a parameter naming no variable of the FMU is ignored, as SSP lets tools do
         start = {name: value for name, value in {**component.parameters, **inputs.get(component.name, {})}.items()
-                 if name in names}  # a parameter naming no variable of the FMU is ignored, as SSP lets tools do
-        period = given.get(component.name, {}).get("period") if isinstance(given.get(component.name), dict) else None
-        period = period if period is not None else component.step_s if component.step_s is not None else structure.base_step_s
-        if period is None:
-            raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}",
-                              f"no step size: give [blocks.{component.name}] period in an experiment file with "
-                              f"ssp = \"{ssp.name}\", or an osp:StepSizeHint in the package")
-        blocks[component.name] = {"fmu": str(fmu), "period": period,
+                 if name in names}
+        blocks[component.name] = {"fmu": str(fmu), "period": _period(component, structure,
+                                                                     given.get(component.name, {}), ssp),
                                   "start": start}
     experiment = table.get("experiment", {}) if isinstance(table.get("experiment"), dict) else {}
     defaults = {"name": _name(structure, ssp)}
     if structure.stop_time is not None:
-        defaults["duration"] = structure.stop_time - structure.start_time
+        defaults["duration"] = structure.stop_time
     elif "duration" not in experiment:
         raise ConfigError(ssp, f"{SSD_NAME}: ssd:DefaultExperiment",
                           f"no stopTime: give [experiment] duration in an experiment file with ssp = \"{ssp.name}\"")
-    if not isinstance(table.get("connections", []), list):
-        raise ConfigError(path, "connections", f"must be a list, got {type(table['connections']).__name__}")
     rest = {key: value for key, value in table.items() if key != "ssp"}
-    connections = _connections(structure, ports, ssp)
     return deep_merge(rest, {"experiment": {**defaults, **experiment}, "blocks": deep_merge(blocks, given),
-                             "connections": connections + list(table.get("connections", []))})
+                             "connections": _connections(structure, ports, ssp) + list(table.get("connections", []))})
