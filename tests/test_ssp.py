@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -263,6 +264,21 @@ def test_a_foreign_fmu_with_typed_variables_exports_and_runs_in_libcosim(tmp_pat
     rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
     for i, (name, variable) in enumerate(columns):
         np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
+
+
+def test_the_left_out_blocks_attached_again_give_the_original_run(tmp_path):
+    """pid_mass_spring exported (its reference and PID left out as open connectors), then an
+    experiment file that takes the package (``ssp = …``) and adds the two Python blocks back
+    with the original connections: the run is the original run, bitwise."""
+    original = REPO / "experiments/pid_mass_spring.toml"
+    ssp = export_ssp(load_experiment(original), tmp_path / "pid.ssp").path
+    text = original.read_text()
+    plant = re.search(r"^\[blocks\.plant\]\n(?:[^\[\n].*\n)*", text, re.MULTILINE)
+    attached = tmp_path / "attached.toml"
+    attached.write_text(f'ssp = "{ssp}"\n' + text[:plant.start()] + text[plant.end():])
+    cdrm_cosim.run(original, out=tmp_path / "original", jobs=1)
+    cdrm_cosim.run(attached, out=tmp_path / "attached", jobs=1)
+    assert (tmp_path / "attached/results.csv").read_bytes() == (tmp_path / "original/results.csv").read_bytes()
 
 
 def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plants, tmp_path):
