@@ -19,6 +19,7 @@ import os
 import re
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -31,7 +32,7 @@ from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd, read_ssv
 import cdrm_cosim
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.ssp.export import export_ssp
-from cdrm_cosim.ssp.ssd import read_ssd as our_read_ssd
+from cdrm_cosim.ssp.ssd import NS, read_ssd as our_read_ssd
 from plant_models.fmugen import build_fmu
 from test_foreign_fmus import typed_plant
 
@@ -115,6 +116,12 @@ def test_export_pid_mass_spring_leaves_the_python_blocks_out_as_open_connectors(
     assert [(p.name, p.type, float(p.value)) for p in parameters] == [("x0", "Real", 0.1)]
     units = {c.name: c.unit for c in structure.components[0].connectors}
     assert units["force"] == "N" and units["position"] == "m" and units["acceleration"] == "m/s2"
+    with zipfile.ZipFile(out) as archive:  # each unit declared by its SI base-unit exponents
+        root = ET.fromstring(archive.read("SystemStructure.ssd"))
+    declared = {unit.get("name"): unit.find(f"{{{NS['ssc']}}}BaseUnit").attrib
+                for unit in root.iter(f"{{{NS['ssc']}}}Unit")}
+    assert declared["N"] == {"kg": "1", "m": "1", "s": "-2"} and declared["N.s/m"] == {"kg": "1", "s": "-1"}
+    assert declared["m/s2"] == {"m": "1", "s": "-2"} and set(declared) == {u for u in units.values() if u}
     assert (structure.stop_time, structure.base_step_s, structure.components[0].step_s) == (2.0, 0.001, 0.001)
 
 
