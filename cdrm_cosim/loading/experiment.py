@@ -21,6 +21,7 @@
 components and their connections, :mod:`cdrm_cosim.ssp.load`); ``[blocks.NAME]`` then gives a
 component's period or start values, ``[outputs]`` what is recorded. ``load_experiment("X.ssp")``
 loads a package alone (its default experiment's stop time and step sizes).
+
 ``extends = "other.toml"`` at the top takes every value from that experiment (a path relative
 to this file) and overrides what this file sets. Every problem is a one-line :class:`ConfigError` ``file: key: reason`` raised before anything
 runs; nothing in the file is evaluated as code.
