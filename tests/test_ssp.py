@@ -411,6 +411,24 @@ def omsimulator(tmp_path_factory):
     return pack
 
 
+def test_the_export_validates_against_omsimulators_copy_of_the_schemas(two_plants, tmp_path):
+    """A second copy of the SSP 1.0 schemas (OMSimulator's ``schema/ssp``, besides FMPy's that
+    ``read_ssd`` uses) accepts the written ssd and SSV files."""
+    if not (OMSIMULATOR / "HEAD").is_file():
+        pytest.skip(f"no OMSimulator git mirror at {OMSIMULATOR} (fetch github:OpenModelica/OMSimulator)")
+    from lxml import etree
+
+    for name in ("Common", "Description", "ParameterValues", "ParameterMapping", "SignalDictionary"):
+        (tmp_path / f"SystemStructure{name}.xsd").write_bytes(subprocess.run(
+            ["git", f"--git-dir={OMSIMULATOR}", "show", f"HEAD:schema/ssp/SystemStructure{name}.xsd"],
+            capture_output=True, check=True).stdout)
+    with zipfile.ZipFile(two_plants[1]) as archive:
+        for member, schema in (("SystemStructure.ssd", "Description"), ("resources/a.ssv", "ParameterValues"),
+                               ("resources/b.ssv", "ParameterValues")):
+            validator = etree.XMLSchema(file=str(tmp_path / f"SystemStructure{schema}.xsd"))
+            assert validator.validate(etree.fromstring(archive.read(member))), (member, validator.error_log)
+
+
 @pytest.mark.parametrize("name", ["toplevelparameter1", "toplevelparameter2"])
 def test_omsimulator_packages_run_with_the_parameters_fmpy_reads(omsimulator, tmp_path, name):
     """The packages of OMSimulator's suite with linux64 FMUs that we run: one adder FMU
