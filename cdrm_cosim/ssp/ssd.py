@@ -267,7 +267,8 @@ class _Reader:
                                       f"(SSP 1.0, namespace {NS['ssd']})")
         version = root.get("version", "")
         if not re.fullmatch(r"[12]\.\d+(-.*)?", version):
-            raise self.fail(SSD_NAME, f"version {version!r} is not supported (SSP 1.x)")
+            raise self.fail(SSD_NAME, f"version {version!r} is not supported (SSP 1.x, or 2.x read by the 1.0 "
+                                      "rules)")
         systems = root.findall(_q("ssd:System"))
         if len(systems) != 1:
             raise self.fail(SSD_NAME, f"needs one ssd:System, has {len(systems)}")
