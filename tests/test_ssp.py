@@ -168,6 +168,23 @@ def test_fmpy_simulate_ssp_equals_our_run(two_plants):
     assert np.abs(ours["b.position"]).max() > 0.05  # the coupling moves b
 
 
+def test_fmpy_runs_a_package_with_open_connectors_as_we_import_it(tmp_path):
+    """kntu_generic_pd exported: the planar plant FMU alone, its tension inputs open connectors
+    of the system (the PD and the allocator left out). FMPy drives the open system inputs with
+    0.0, our import leaves the inputs at their start value 0: the platform falls freely in both,
+    and FMPy's row k equals our row k + 1 in all 21 output columns."""
+    experiment = load_experiment(REPO / "experiments/kntu_generic_pd.toml", ["experiment.duration=0.5"])
+    ssp = export_ssp(experiment, tmp_path / "kntu.ssp").path
+    ours = cdrm_cosim.run(ssp, out=tmp_path / "run", jobs=1).results
+    result = simulate_ssp(str(ssp), stop_time=0.5, step_size=1e-3)
+    columns = [c for c in ours.columns if c != "time"]
+    assert len(columns) == 21 and set(columns) <= set(result.dtype.names) and len(result) == 500
+    for column in columns:
+        difference = np.abs(result[column] - ours[column].to_numpy()[1:501]).max()
+        assert difference <= 1e-12, (column, difference)
+    assert ours["plant.velocity[2]"].iloc[-1] == pytest.approx(-9.81 * 0.5, rel=1e-6)  # free fall
+
+
 _LIBCOSIM = """
 import json, sys
 from libcosimpy.CosimExecution import CosimExecution
