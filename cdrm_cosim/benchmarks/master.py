@@ -210,9 +210,11 @@ def _c_loop(program: Path, path: Path, unzipped: str, ticks: int, repeat: int) -
     md = read_model_description(str(path))
     library = Path(unzipped) / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
     resources = Path(unzipped, "resources").as_uri()
-    out = subprocess.run([str(program), str(library), md.guid, resources, str(ticks), str(repeat),
-                          *(str(v.valueReference) for v in _outputs(path))], check=True, capture_output=True, text=True)
-    return float(out.stdout.split()[0])
+    command = [str(program), str(library), md.guid, resources, str(ticks), str(repeat),
+               *(str(v.valueReference) for v in _outputs(path))]
+    # the best of three processes: one process's placement can make every repetition in it slower (up to 2x seen)
+    return min(float(subprocess.run(command, check=True, capture_output=True, text=True).stdout.split()[0])
+               for _ in range(3))
 
 
 def _build_reference_fmus(source: Path, directory: Path) -> list[Path]:
