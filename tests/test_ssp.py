@@ -33,6 +33,7 @@ import cdrm_cosim
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.ssp.export import export_ssp
 from cdrm_cosim.ssp.ssd import NS, read_ssd as our_read_ssd
+from plant_models.datafiles import ConfigError
 from plant_models.fmugen import build_fmu
 from test_foreign_fmus import typed_plant
 
@@ -223,6 +224,37 @@ def test_libcosim_runs_the_exported_ssp_as_we_do(two_plants, tmp_path):
     for i, (name, variable) in enumerate(columns):
         difference = np.abs(rows[:, i + 1] - ours[f"{name}.{variable}"].to_numpy()[1:1001]).max()
         assert difference <= 1e-12, (name, variable, difference)
+
+
+def test_an_all_fmu_pid_loop_round_trips_and_runs_in_libcosim_one_step_later(tmp_path):
+    """pid_mass_spring with its quintic and PID as their FMU forms (``--fmu-form``): three FMU
+    components, the PID marked cdrm:FeedThrough. Our import runs it as the Python blocks run,
+    bit for bit. libcosim steps every FMU on the values of the last transfer, so the PID's
+    command at t uses the measurement of t − h: its run equals ours with the PID imported as a
+    plain (not feed-through) FMU block, and differs from the loop by that step of delay."""
+    shipped = REPO / "experiments/pid_mass_spring.toml"
+    duration = ["experiment.duration=0.5"]
+    ssp = export_ssp(load_experiment(shipped, duration, None, True), tmp_path / "pid.ssp").path
+    assert our_read_ssd(zipfile.ZipFile(ssp), ssp).components[1].feedthrough  # (reference, controller, plant)
+    python = cdrm_cosim.run(shipped, set={"experiment.duration": 0.5}, out=tmp_path / "python", jobs=1).results
+    imported = cdrm_cosim.run(ssp, out=tmp_path / "imported", jobs=1).results
+    columns = ["reference.q", "controller.command", "plant.position", "plant.velocity"]
+    for column in columns:
+        assert imported[column].to_numpy().tobytes() == python[column].to_numpy().tobytes(), column
+    delayed = tmp_path / "delayed.toml"
+    delayed.write_text(f'ssp = "{ssp}"\n[blocks.controller]\nfeedthrough = false\n')
+    plain = cdrm_cosim.run(delayed, out=tmp_path / "delayed", jobs=1).results
+    script = tmp_path / "libcosim_ssp.py"
+    script.write_text(_LIBCOSIM)
+    pairs = [["plant", "position"], ["controller", "command"]]
+    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(pairs), "500"], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    for i, (name, variable) in enumerate(pairs):
+        libcosim = rows[:, i + 1]
+        assert np.abs(libcosim - plain[f"{name}.{variable}"].to_numpy()[1:501]).max() <= 1e-12, variable
+    assert np.abs(rows[:, 1] - python["plant.position"].to_numpy()[1:501]).max() > 1e-3  # the step of delay shows
 
 
 def test_a_split_robot_plant_with_array_ports_runs_in_libcosim_as_we_import_it(tmp_path):
@@ -498,3 +530,11 @@ def test_an_omsimulator_parameter_mapping_is_applied(omsimulator, tmp_path):
 def test_omsimulator_packages_we_refuse_say_why(omsimulator, tmp_path, name, fragments):
     ssp = omsimulator(name)
     _one_line_error(_cli("run", ssp, "--out", tmp_path / "r", "--no-figures"), f"{name}.ssp", *fragments)
+
+
+def test_feedthrough_is_a_key_of_fmu_blocks_only(tmp_path):
+    experiment = tmp_path / "wrong.toml"
+    experiment.write_text('[experiment]\nname = "wrong"\nduration = 0.01\n'
+                          '[blocks.gain]\ntype = "saturation"\nperiod = 0.001\nfeedthrough = true\n')
+    with pytest.raises(ConfigError, match=r"blocks\.gain\.feedthrough: is for 'fmu' and 'plant' blocks"):
+        load_experiment(experiment)

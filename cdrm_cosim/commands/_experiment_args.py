@@ -21,6 +21,11 @@ def add_experiment_arguments(parser: argparse.ArgumentParser) -> None:
                              "[variants.LEVEL] declares (cdrm-cosim validate lists the declared levels)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
+    add_fmu_form_argument(parser)
+
+
+def add_fmu_form_argument(parser: argparse.ArgumentParser) -> None:
+    """``--fmu-form`` (``args.fmu_forms``): every built-in block with an FMU form as its FMU."""
     parser.add_argument("--fmu-form", dest="fmu_forms", action="store_true",
                         help="run every built-in block that has an FMU form (and no fmu_form = false) as its "
                              "generated C FMU; the results equal the Python blocks' (docs/fmus.md)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cdrm_cosim.commands._experiment_args import experiment_file
+from cdrm_cosim.commands._experiment_args import add_fmu_form_argument, experiment_file
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.ssp.export import export_ssp
 
@@ -25,10 +25,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the robot plants at this fidelity level, wired as the experiment's [variants.LEVEL]")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override an experiment value, e.g. --set experiment.duration=1.0 (repeatable)")
+    add_fmu_form_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-    experiment = load_experiment(experiment_file(args.experiment), args.overrides, args.fidelity)
+    experiment = load_experiment(experiment_file(args.experiment), args.overrides, args.fidelity, args.fmu_forms)
     written = export_ssp(experiment, args.out)
     for name, reason in written.left_out.items():
         print(f"left out {name}: {reason}; its connections are open connectors of the system")

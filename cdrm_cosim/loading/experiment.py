@@ -42,7 +42,7 @@ from typing import Any, NamedTuple
 
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.blocks.base import Block
-from cdrm_cosim.blocks.fmu_block import FmuBlock, FmuLoadError, StartValueError
+from cdrm_cosim.blocks.fmu_block import FeedthroughFmuBlock, FmuBlock, FmuLoadError, StartValueError
 from cdrm_cosim.blocks.generic.fmu_forms import NoFmuForm, fmu_block
 from cdrm_cosim.blocks.python_block import PythonBlock
 from cdrm_cosim.errors import ArgumentConfigError
@@ -114,6 +114,9 @@ class BlockSpec:
     #: a built-in block run as its generated C FMU (:mod:`cdrm_cosim.blocks.generic.fmu_forms`);
     #: absent: as ``run --fmu-form`` says (its FMU form if it has one), false: the Python block
     fmu_form: bool | None = None
+    #: an FMU block whose outputs at t come from its inputs at t: run in feed-through order
+    #: (:class:`~cdrm_cosim.blocks.fmu_block.FeedthroughFmuBlock`; FMI 2.0, Real ports)
+    feedthrough: bool = False
 
 
 @dataclass(frozen=True)
@@ -309,6 +312,8 @@ def _construct_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block
         raise ConfigError(
             path, key, "needs exactly one of 'type' (a built-in block), 'fmu' (a path) or 'plant' (a generated plant)"
         )
+    if spec.feedthrough and spec.type is not None:
+        raise ConfigError(path, f"{key}.feedthrough", "is for 'fmu' and 'plant' blocks (a built-in block says itself)")
     if spec.fmu is not None or spec.plant is not None:
         if spec.params:
             raise ConfigError(path, f"{key}.params", "FMU blocks take 'start' values, not 'params'")
@@ -322,7 +327,7 @@ def _construct_block(name: str, spec: BlockSpec, path: Path, seed: int) -> Block
         else:
             fmu_path = _fmu_file(path, spec.fmu, f"{key}.fmu")
         try:
-            block = FmuBlock(name, period_ns, fmu_path, spec.start)
+            block = (FeedthroughFmuBlock if spec.feedthrough else FmuBlock)(name, period_ns, fmu_path, spec.start)
         except StartValueError as err:
             raise ConfigError(path, f"{key}.start.{err.variable}", err.reason) from None
         except FmuLoadError as err:

@@ -126,8 +126,8 @@ def system_structure(experiment: Experiment) -> tuple[SystemStructure, dict[str,
                 name = f"{c.source}_{c.source_port}" + (f"[{k + 1}]" if len(inputs) > 1 else "")
                 system_connectors[name] = _connector(inputs[k], "input", name)
                 connections.append(Connection(None, name, c.target, inputs[k].name))
-    components = tuple(Component(name, f"resources/{name}.fmu", _connectors(block), block.period_ns / 1e9)
-                       for name, block in fmus.items())
+    components = tuple(Component(name, f"resources/{name}.fmu", _connectors(block), block.period_ns / 1e9,
+                                 feedthrough=block.feedthrough) for name, block in fmus.items())
     name = experiment.spec.experiment.name
     structure = SystemStructure(name=name, system=name, components=components, connections=tuple(connections),
                                 connectors=tuple(system_connectors.values()), start_time=0.0,

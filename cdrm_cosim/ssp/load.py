@@ -190,7 +190,7 @@ def ssp_table(table: dict, path: Path) -> dict:
                  if name in names}
         blocks[component.name] = {"fmu": str(fmu), "period": _period(component, structure,
                                                                      given.get(component.name, {}), ssp),
-                                  "start": start}
+                                  "start": start, **({"feedthrough": True} if component.feedthrough else {})}
     experiment = table.get("experiment", {}) if isinstance(table.get("experiment"), dict) else {}
     defaults = {"name": _name(structure, ssp)}
     if structure.stop_time is not None:

@@ -32,6 +32,7 @@ NS = {
     "ssb": "http://ssp-standard.org/SSP1/SystemStructureSignalDictionary",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
     "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+    "cdrm": "urn:cdrm-cosim:ssp",
 }
 for _prefix, _uri in NS.items():
     ET.register_namespace(_prefix, _uri)  # libcosim matches the prefixes literally (ssd:, ssc:, ssv:, osp:)
@@ -40,6 +41,9 @@ for _prefix, _uri in NS.items():
 SSD_NAME = "SystemStructure.ssd"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 OSP_ANNOTATION = "com.opensimulationplatform"
+#: our own annotation: ``cdrm:FeedThrough`` marks a component whose outputs at a communication
+#: point come from its inputs at that point (a controller), run so by our import
+CDRM_ANNOTATION = "cdrm-cosim"
 #: the parameter value types read and written (an ssv:Enumeration or ssv:Binary value is refused)
 TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -81,6 +85,7 @@ class Component:
     connectors: tuple[Connector, ...] = ()
     step_s: float | None = None
     parameters: dict[str, Value] = field(default_factory=dict)
+    feedthrough: bool = False  #: its outputs at t from its inputs at t (``cdrm:FeedThrough``)
 
 
 @dataclass(frozen=True)
@@ -149,10 +154,13 @@ def _typed(parent: ET.Element, namespace: str, type_: str, **attributes: str) ->
     return ET.SubElement(parent, _q(f"{namespace}:{type_}"), {k: v for k, v in attributes.items() if v is not None})
 
 
-def _osp(parent: ET.Element, tag: str, **attributes: str) -> None:
-    """An ``ssd:Annotations`` with one ``com.opensimulationplatform`` annotation holding ``osp:TAG``."""
-    annotation = ET.SubElement(ET.SubElement(parent, _q("ssd:Annotations")), _q("ssc:Annotation"), type=OSP_ANNOTATION)
-    ET.SubElement(annotation, _q(f"osp:{tag}"), attributes)
+def _annotations(parent: ET.Element, entries: list[tuple[str, str, dict[str, str]]]) -> None:
+    """An ``ssd:Annotations`` (when there are ``entries``) with one ``ssc:Annotation`` per
+    (annotation type, element tag ``prefix:Name``, its attributes)."""
+    if entries:
+        annotations = ET.SubElement(parent, _q("ssd:Annotations"))
+        for type_, tag, attributes in entries:
+            ET.SubElement(ET.SubElement(annotations, _q("ssc:Annotation"), type=type_), _q(tag), attributes)
 
 
 def _connectors(parent: ET.Element, connectors: tuple[Connector, ...]) -> None:
@@ -183,8 +191,9 @@ def ssd_xml(structure: SystemStructure, bindings: dict[str, str]) -> bytes:
                              source=component.source, implementation="CoSimulation")
         _connectors(item, component.connectors)
         _bindings(item, bindings.get(component.name))
-        if component.step_s is not None:
-            _osp(item, "StepSizeHint", value=_number(component.step_s))
+        _annotations(item, ([(OSP_ANNOTATION, "osp:StepSizeHint", {"value": _number(component.step_s)})]
+                            if component.step_s is not None else [])
+                     + ([(CDRM_ANNOTATION, "cdrm:FeedThrough", {})] if component.feedthrough else []))
     if structure.connections:
         connections = ET.SubElement(system, _q("ssd:Connections"))
         for c in structure.connections:
@@ -292,12 +301,12 @@ class _Reader:
             if element.get("implementation", "any") == "ModelExchange":
                 raise self.fail(at, "implementation 'ModelExchange' is not supported (co-simulation FMUs)")
             components.append((name, self.member(element.get("source", ""), at), self.connectors(element, at),
-                               self.step_hint(element, at)))
+                               self.step_hint(element, at), self.feedthrough(element)))
             component_bindings[name] = self.bindings(element, at)
         names = [c[0] for c in components]
         if len(set(names)) != len(names):
             raise self.fail(where, "two elements share a name")
-        connections = self.connections(system, where, {name: c for name, _s, c, _h in components}, connectors)
+        connections = self.connections(system, where, {name: c for name, _s, c, _h, _f in components}, connectors)
         system_values = self.bindings(system, where)
         parameters: dict[str, dict[str, Value]] = {name: dict(component_bindings[name]) for name in names}
         connector_values = {}
@@ -311,8 +320,8 @@ class _Reader:
         start, stop, base_step = self.default_experiment(root, system)
         return SystemStructure(
             name=root.get("name", ""), system=system.get("name", ""),
-            components=tuple(Component(name, source, conns, hint, parameters[name])
-                             for name, source, conns, hint in components),
+            components=tuple(Component(name, source, conns, hint, parameters[name], feedthrough)
+                             for name, source, conns, hint, feedthrough in components),
             connections=connections, connectors=connectors, start_time=start, stop_time=stop,
             base_step_s=base_step, connector_values=connector_values)
 
@@ -332,6 +341,12 @@ class _Reader:
         hint = element.find(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}[@type='{OSP_ANNOTATION}']/"
                             f"{_q('osp:StepSizeHint')}")
         return None if hint is None else self.seconds(hint.get("value"), f"{where}: osp:StepSizeHint")
+
+    @staticmethod
+    def feedthrough(element: ET.Element) -> bool:
+        """Whether the component carries our ``cdrm:FeedThrough`` annotation."""
+        return element.find(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}[@type='{CDRM_ANNOTATION}']/"
+                            f"{_q('cdrm:FeedThrough')}") is not None
 
     def seconds(self, text: str | None, where: str) -> float:
         try:
