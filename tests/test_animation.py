@@ -41,7 +41,10 @@ def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("animate")
     done = {}
     for family, (experiment, duration, *_rest) in CASES.items():
-        run = api.run(EXPERIMENTS / experiment, set={"experiment.duration": duration}, out=root / family)
+        # in this process, by the Python tick loop: the animation reads results.csv only, and a
+        # cold cache would compile each experiment's tick loop for it (tens of seconds in all)
+        run = api.run(EXPERIMENTS / experiment, set={"experiment.duration": duration, "experiment.compiled_loop": False},
+                      out=root / family, jobs=1)
         assert run.status == "complete"
         done[family] = run.path
     return done

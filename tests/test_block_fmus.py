@@ -120,7 +120,13 @@ def results(path: Path, out: Path, fmu_forms: bool, overrides: list[str] = ()) -
     return header, np.loadtxt(out / "results.csv", delimiter=",", skiprows=1, ndmin=2), experiment
 
 
-@pytest.mark.parametrize("label, text", LOOPS, ids=[label for label, _ in LOOPS])
+#: loops run in the slow suite only: their blocks' equations are of the kinds the default loops
+#: cover (sources, element-wise updates, a ring buffer), and each loop costs seconds cold
+SLOW_LOOPS = {"unit_delay", "exponential", "sinusoid", "quantizer", "latency_0", "sample_hold"}
+
+
+@pytest.mark.parametrize("label, text", [pytest.param(label, text, marks=(pytest.mark.slow,) if label in SLOW_LOOPS
+                                                      else (), id=label) for label, text in LOOPS])
 def test_each_block_fmu_equals_its_python_block_in_a_closed_loop(tmp_path, label, text):
     path = tmp_path / f"{label}.toml"
     path.write_text(text)

@@ -1,7 +1,8 @@
 """The compiled tick loop changes nothing: every shipped experiment, at every level it declares
 and with both couplings, writes the same results.csv byte for byte with ``compiled_loop`` on
 and off (short runs). The default run covers each experiment at its default level with
-Jacobi; the other levels and Gauss-Seidel are marked slow."""
+Jacobi (but a generic robot's figure-eight experiment, whose rest-to-rest twin has the same
+blocks); the other levels and Gauss-Seidel are marked slow."""
 
 import json
 from pathlib import Path
@@ -14,6 +15,7 @@ from cdrm_cosim.errors import StopRequested
 from cdrm_cosim.loading.experiment import load_experiment
 from cdrm_cosim.orchestrator.simulation import Simulation
 from plant_models.fmugen import PlantDefinition, State, Variable, build_fmu
+from test_shipped_experiments import twin_in_default_run
 
 EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.toml"))
 COUPLINGS = ("jacobi", "gauss-seidel")
@@ -26,7 +28,7 @@ def _cases():
         others = [level for level in experiment.levels if level != experiment.fidelity]
         for level in [None] + others:  # None: the default level
             for coupling in COUPLINGS:
-                fast = level is None and coupling == "jacobi"
+                fast = level is None and coupling == "jacobi" and not twin_in_default_run(path)
                 marks = () if fast else (pytest.mark.slow,)
                 cases.append(pytest.param(path, level, coupling, marks=marks,
                                           id=f"{path.stem}-{level or 'default'}-{coupling}"))

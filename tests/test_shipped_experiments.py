@@ -2,7 +2,9 @@
 run.json records the level the run used. The default level runs as a user runs it (in the
 compiled tick loop where its blocks allow); the other levels step in Python, so that the default
 suite does not compile a tick loop for each (seconds each on a cold cache): that their compiled
-loops give the same results is ``tests/test_compiled_loop.py``'s (its slow cases)."""
+loops give the same results is ``tests/test_compiled_loop.py``'s (its slow cases). A generic
+robot's figure-eight experiment whose rest-to-rest twin has the same blocks (only the reference
+differs) is slow here, its twin runs by default."""
 
 import json
 from pathlib import Path
@@ -16,6 +18,16 @@ EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob(
 RUNS = [(path, level) for path in EXPERIMENTS for level in (load_experiment(path).levels or (None,))]
 
 
+def twin_in_default_run(path: Path) -> bool:
+    """A figure-eight experiment whose rest-to-rest twin (the same blocks) is shipped."""
+    return path.stem.endswith("_figure_eight") and path.with_name(
+        path.stem.replace("_figure_eight", "_rest_to_rest") + ".toml").is_file()
+
+
+CASES = [pytest.param(path, level, marks=(pytest.mark.slow,) if twin_in_default_run(path) else (),
+                      id=f"{path.stem}-{level}") for path, level in RUNS]
+
+
 def test_every_closed_loop_cdrm_experiment_declares_every_level():
     """A closed loop on a CDRM plant can run at each of the family's four levels."""
     for name in ("cdrm8_adaptive_vs_pid", "cdrm8_payload", "cdrm8_pid_joint_torque"):
@@ -23,7 +35,7 @@ def test_every_closed_loop_cdrm_experiment_declares_every_level():
         assert set(load_experiment(path).levels) == {"joint-torque", "ideal-cable", "motor-cable", "split"}, name
 
 
-@pytest.mark.parametrize("path, level", RUNS, ids=[f"{p.stem}-{level}" for p, level in RUNS])
+@pytest.mark.parametrize("path, level", CASES)
 def test_shipped_experiment_runs_at_each_declared_level(tmp_path, path, level):
     args = ["run", str(path), "--set", "experiment.duration=0.1", "--out", str(tmp_path), "--no-figures"]
     if level and level != load_experiment(path).fidelity:

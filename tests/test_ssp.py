@@ -14,11 +14,14 @@ apply parameter bindings itself: it gets the same values through ``parameter_set
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import re
 import subprocess
 import sys
+import types
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -64,6 +67,18 @@ start = { k = 50.0, c = 0.5 }
 def _cli(*args, **kwargs):
     return subprocess.run([sys.executable, "-m", "cdrm_cosim.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=REPO, **kwargs)
+
+
+def _in_process(*args):
+    """``cdrm-cosim ARGS`` through ``cli.main`` in this process (what the command prints and
+    returns, with no interpreter start): for the many bad-input cases; ``_cli`` runs one of them
+    as a real process."""
+    from cdrm_cosim import cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main([str(a) for a in args])
+    return types.SimpleNamespace(returncode=code, stdout=out.getvalue(), stderr=err.getvalue())
 
 
 def _one_line_error(done, *fragments):
@@ -372,7 +387,8 @@ def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path, 
         _edited(two_plants[1], ssp, "</ssd:System>", "</ssd:Sys>")
     expected = {"missing": ("missing.ssp", "file not found"), "garbled": ("garbled.ssp", "not an SSP package"),
                 "broken": ("broken.ssp: SystemStructure.ssd", "not well-formed XML")}[case]
-    _one_line_error(_cli("run", ssp, "--out", tmp_path / "r"), *expected)
+    command = _cli if case == "broken" else _in_process  # (one as a real process)
+    _one_line_error(command("run", ssp, "--out", tmp_path / "r"), *expected)
 
 
 @pytest.mark.parametrize("old, new, fragments", [
@@ -392,7 +408,7 @@ def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path, 
 ])
 def test_unsupported_or_wrong_elements_are_one_line_errors(two_plants, tmp_path, old, new, fragments):
     bad = _edited(two_plants[1], tmp_path / "bad.ssp", old, new)
-    _one_line_error(_cli("run", bad, "--out", tmp_path / "r"), "bad.ssp: SystemStructure.ssd", *fragments)
+    _one_line_error(_in_process("run", bad, "--out", tmp_path / "r"), "bad.ssp: SystemStructure.ssd", *fragments)
 
 
 def test_a_system_binding_with_prefix_and_inline_mapping_gives_the_same_start_values(two_plants, tmp_path):
