@@ -2,10 +2,9 @@
 run.json records the level the run used. The default level runs as a user runs it (in the
 compiled tick loop where its blocks allow); the other levels step in Python, so that the default
 suite does not compile a tick loop for each (seconds each on a cold cache): that their compiled
-loops give the same results is ``tests/test_compiled_loop.py``'s (its slow cases). An experiment
-whose blocks another shipped experiment runs in the default suite is slow here: one that
-``extends`` another, a generic robot's figure-eight whose rest-to-rest twin is shipped, and
-those listed in ``_COVERED``."""
+loops give the same results is ``tests/test_compiled_loop.py``'s (its slow cases). A generic
+robot's figure-eight experiment whose rest-to-rest twin has the same blocks (only the reference
+differs) is slow here, its twin runs by default."""
 
 import json
 from pathlib import Path
@@ -19,20 +18,10 @@ EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob(
 RUNS = [(path, level) for path in EXPERIMENTS for level in (load_experiment(path).levels or (None,))]
 
 
-#: experiments with the blocks of another that the default suite runs (but the robot's numbers
-#: or the reference source)
-_COVERED = {"cdpr_cogiro_rest_to_rest": "cdpr_caroca_rest_to_rest", "cdpr_ipanema_1_rest_to_rest":
-            "cdpr_caroca_rest_to_rest", "cdpr_stadium_camera4_rest_to_rest": "cdpr_stadium_camera4_circle",
-            "kntu_rotation": "kntu_x_motion"}
-
-
 def twin_in_default_run(path: Path) -> bool:
-    """Whether another shipped experiment with the same blocks runs in the default suite (see
-    the module docstring)."""
-    figure_eight_twin = path.stem.endswith("_figure_eight") and path.with_name(
+    """A figure-eight experiment whose rest-to-rest twin (the same blocks) is shipped."""
+    return path.stem.endswith("_figure_eight") and path.with_name(
         path.stem.replace("_figure_eight", "_rest_to_rest") + ".toml").is_file()
-    extends = path.read_text().lstrip().startswith("extends") or "\nextends = " in path.read_text()
-    return figure_eight_twin or extends or path.stem in _COVERED
 
 
 CASES = [pytest.param(path, level, marks=(pytest.mark.slow,) if twin_in_default_run(path) else (),
