@@ -1,8 +1,8 @@
 """Every shipped experiment runs at every plant fidelity level it declares (0.1 s of each), and
-run.json records the level the run used. Every level steps in Python, so that this suite
-compiles no tick loop (seconds each on a cold cache): that the compiled loops give the same
-results is ``tests/test_compiled_loop.py``'s (the default levels in the default run, the others
-in its slow cases). A generic
+run.json records the level the run used. The default level runs as a user runs it (in the
+compiled tick loop where its blocks allow); the other levels step in Python, so that the default
+suite does not compile a tick loop for each (seconds each on a cold cache): that their compiled
+loops give the same results is ``tests/test_compiled_loop.py``'s (its slow cases). A generic
 robot's figure-eight experiment whose rest-to-rest twin has the same blocks (only the reference
 differs) is slow here, its twin runs by default."""
 
@@ -37,8 +37,9 @@ def test_every_closed_loop_cdrm_experiment_declares_every_level():
 
 @pytest.mark.parametrize("path, level", CASES)
 def test_shipped_experiment_runs_at_each_declared_level(tmp_path, path, level):
-    args = ["run", str(path), "--set", "experiment.duration=0.1", "--out", str(tmp_path), "--no-figures",
-            "--set", "experiment.compiled_loop=false"]
+    args = ["run", str(path), "--set", "experiment.duration=0.1", "--out", str(tmp_path), "--no-figures"]
+    if level and level != load_experiment(path).fidelity:
+        args += ["--set", "experiment.compiled_loop=false"]
     assert cli.main(args + (["--fidelity", level] if level else [])) == 0
     metadata = json.loads((tmp_path / "run.json").read_text())
     assert metadata["status"] == "complete", metadata["reason"]
