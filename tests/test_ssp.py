@@ -224,17 +224,23 @@ print(json.dumps(rows))
 """
 
 
+def _libcosim_rows(tmp_path: Path, ssp: Path, columns: list, steps: int) -> np.ndarray:
+    """libcosim's run of ``ssp`` for ``steps`` steps (a process of its own): per step the time
+    (ns) and the last values of ``columns`` ([component, variable] pairs)."""
+    script = tmp_path / "libcosim_ssp.py"
+    script.write_text(_LIBCOSIM)
+    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(columns), str(steps)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+
+
 def test_libcosim_runs_the_exported_ssp_as_we_do(two_plants, tmp_path):
     """libcosim's SSP loader reads the package itself (components, connections, the bound SSV
     files, the osp:StepSizeHint and base step); its values after step k equal our row k."""
     _toml, ssp, ours = two_plants
-    script = tmp_path / "libcosim_ssp.py"
-    script.write_text(_LIBCOSIM)
     columns = [["a", "position"], ["a", "velocity"], ["b", "position"], ["b", "velocity"]]
-    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(columns), "1000"], capture_output=True,
-                          text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    rows = _libcosim_rows(tmp_path, ssp, columns, 1000)
     np.testing.assert_array_equal(rows[:, 0], np.arange(1, 1001) * 1_000_000)  # ns
     for i, (name, variable) in enumerate(columns):
         difference = np.abs(rows[:, i + 1] - ours[f"{name}.{variable}"].to_numpy()[1:1001]).max()
@@ -259,13 +265,8 @@ def test_an_all_fmu_pid_loop_round_trips_and_runs_in_libcosim_one_step_later(tmp
     delayed = tmp_path / "delayed.toml"
     delayed.write_text(f'ssp = "{ssp}"\n[blocks.controller]\nfeedthrough = false\n')
     plain = cdrm_cosim.run(delayed, out=tmp_path / "delayed", jobs=1).results
-    script = tmp_path / "libcosim_ssp.py"
-    script.write_text(_LIBCOSIM)
     pairs = [["plant", "position"], ["controller", "command"]]
-    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(pairs), "500"], capture_output=True,
-                          text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    rows = _libcosim_rows(tmp_path, ssp, pairs, 500)
     for i, (name, variable) in enumerate(pairs):
         libcosim = rows[:, i + 1]
         assert np.abs(libcosim - plain[f"{name}.{variable}"].to_numpy()[1:501]).max() <= 1e-12, variable
@@ -286,13 +287,8 @@ def test_a_split_robot_plant_with_array_ports_runs_in_libcosim_as_we_import_it(t
     kept = [line for line in text.splitlines() if "<ssd:Connection " not in line
             or ("startElement" in line and "endElement" in line)]
     closed = _edited(ssp, tmp_path / "closed.ssp", text, "\n".join(kept))
-    script = tmp_path / "libcosim_ssp.py"
-    script.write_text(_LIBCOSIM)
     columns = [["plant_arm", f"q[{k}]"] for k in range(1, 9)] + [["plant_drive", "motor_angle[12]"]]
-    done = subprocess.run([sys.executable, str(script), str(closed), json.dumps(columns), "200"], capture_output=True,
-                          text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    rows = _libcosim_rows(tmp_path, closed, columns, 200)
     for i, (name, variable) in enumerate(columns):
         np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
     assert np.abs(ours["plant_arm.q[1]"]).max() > 0.01  # the arm moves (it falls: no torque drives it)
@@ -326,13 +322,8 @@ def test_a_foreign_fmu_with_typed_variables_exports_and_runs_in_libcosim(tmp_pat
     imported = cdrm_cosim.run(ssp, out=tmp_path / "run_ssp", jobs=1).results
     pd.testing.assert_frame_equal(imported, ours)
     assert ours["typed.y"].iloc[0] == 0.5 * 3 * 1 + 0.5  # gain count enabled + bias
-    script = tmp_path / "libcosim_ssp.py"
-    script.write_text(_LIBCOSIM)
     columns = [["typed", "y"], ["typed", "xo"], ["plant", "position"]]
-    done = subprocess.run([sys.executable, str(script), str(ssp), json.dumps(columns), "200"], capture_output=True,
-                          text=True, timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    rows = np.array(json.loads(done.stdout.strip().splitlines()[-1]))
+    rows = _libcosim_rows(tmp_path, ssp, columns, 200)
     for i, (name, variable) in enumerate(columns):
         np.testing.assert_array_equal(rows[:, i + 1], ours[f"{name}.{variable}"].to_numpy()[1:201], err_msg=variable)
 
