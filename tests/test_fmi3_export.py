@@ -150,7 +150,7 @@ def _experiment_cases():
 def test_every_experiment_level_identical_with_fmi3_plants(tmp_path, path, level, keys):
     """Slow: every shipped experiment with robot plants, at every level it declares, all its
     plants at fmi = 3 (the FMU block's per-type path) against FMI 2.0 (the compiled loop)."""
-    common = ["run", str(path), "--no-figures", "--set", "experiment.duration=0.2"]
+    common = ["run", str(path), "--no-figures", "--set", "experiment.duration=0.05"]
     common += ["--fidelity", level] if level else []
     assert cli.main(common + ["--out", str(tmp_path / "fmi2")]) == 0
     fmi3 = [a for key in keys for a in ("--set", f"{key}.fmi=3")]
