@@ -78,6 +78,8 @@ class Result(ctypes.Structure):
                 ("solve_time", ctypes.c_double), ("setup_time", ctypes.c_double)]
 
 
+#: DAQP's exit flag of an optimal solve
+OPTIMAL_EXITFLAG = 1
 #: DAQP's update flags (``include/constants.h``): the constraint matrix, the bounds, the sense
 _UPDATE_M, _UPDATE_D, _UPDATE_SENSE = 2, 8, 16
 #: the structures as 8-byte words, as the kernel reads and writes them through raw addresses
@@ -263,7 +265,7 @@ def warm_lp_step(structure_in, force, structure, upper, lower, addresses, needs_
     for k in range(2, _RESULT_WORDS):  # a fresh result but where x and λ go, as daqp.Model.solve makes it
         report[k] = 0
     _solve_call(addresses[4], result, work)
-    if report[_EXITFLAG_WORD] & 0xFFFFFFFF == 1:
+    if report[_EXITFLAG_WORD] & 0xFFFFFFFF == OPTIMAL_EXITFLAG:
         for i in range(n_cables):
             tension_out[i] = solution[i]
         last_optimal[:] = multipliers

@@ -30,8 +30,6 @@ import numpy as np
 from cdrm_cosim.cable.bounds import per_cable
 from cdrm_cosim.cable.daqp_native import FAILED, SET_UP, NativeWorkspace, warm_lp_step
 
-#: DAQP exit flag of an optimal solve
-_DAQP_OPTIMAL = 1
 #: DAQP exit flag of an infeasible problem
 _DAQP_INFEASIBLE = -1
 #: DAQP constraint-sense bits: active, lower bound active, immutable (5 = an equality row)
