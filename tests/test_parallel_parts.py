@@ -234,9 +234,11 @@ def test_bad_jobs_values_are_one_line_errors(tmp_path, capsys, value):
     assert not (tmp_path / "api").exists()
 
 
-def test_how_many_processes_step_the_parts(tmp_path):
+def test_how_many_processes_step_the_parts(tmp_path, monkeypatch):
     cpus = len(os.sched_getaffinity(0))
-    assert processes_for(None, 2) == min(2, cpus) and processes_for(None, 1) == 1
+    with monkeypatch.context() as alone:  # as in a process with no other thread (an earlier test may leave one)
+        alone.setattr(threading, "active_count", lambda: 1)
+        assert processes_for(None, 2) == min(2, cpus) and processes_for(None, 1) == 1
     assert processes_for(1, 2) == 1 and processes_for(5, 2) == 2 and processes_for(2, 3) == 2
     release = threading.Event()
     other = threading.Thread(target=release.wait)
