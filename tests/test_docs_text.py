@@ -42,6 +42,8 @@ HISTORY = [
 ]
 #: a paper named by its corpus number instead of its authors
 SEED_PAPER = r"seed (paper )?0*0[024]|seed[- ]paper"
+#: a pointer into the project's issue tracker, which a reader of the product does not see
+TRACKER = r"\b(issue|task) #?\d+\b"
 #: pointers outside the repository (it stands alone)
 #: (written apart, so that a repository grep for such pointers does not find this file)
 OUTSIDE = [r"\.\./" + r"shared\b", r"\bshared" + r"/seeds\b", r"\bMODELS\." + r"md\b", r"\bARCHITECTURE\." + r"md\b"]
@@ -65,7 +67,18 @@ def seed_wording(text: str) -> list[str]:
 
 def outside_pointers(text: str) -> list[str]:
     return [f"line {n}: {line.strip()}" for n, line in enumerate(text.splitlines(), 1)
-            if any(re.search(p, line) for p in OUTSIDE)]
+            if any(re.search(p, line) for p in OUTSIDE) or re.search(TRACKER, line, re.IGNORECASE)]
+
+
+def product_sources() -> list[Path]:
+    """The text a user meets besides the docs: the package's and the plant models' sources (their
+    docstrings are ``--help`` and ``list`` text), the shipped experiments, sweeps and robot files."""
+    found = []
+    for folder, patterns in (("cdrm_cosim", ("*.py",)), ("plant_models", ("*.py", "*.c", "*.h", "*.toml")),
+                             ("experiments", ("*.toml",)), ("sweeps", ("*.toml",))):
+        for pattern in patterns:
+            found += sorted((ROOT / folder).rglob(pattern))
+    return found
 
 
 def relative_links(text: str) -> list[str]:
@@ -92,6 +105,11 @@ def test_document_reads_as_reference(path: Path):
     assert seed_wording(text) == [], "a paper named by its corpus number; cite its authors (docs/references.md)"
     assert outside_pointers(text) == [], "a pointer outside the repository"
     assert broken_links(path, text) == [], "relative links that do not resolve"
+
+
+def test_product_text_points_nowhere_outside():
+    hits = {str(p.relative_to(ROOT)): outside_pointers(p.read_text(encoding="utf-8")) for p in product_sources()}
+    assert {path: lines for path, lines in hits.items() if lines} == {}, "a pointer outside the repository"
 
 
 def test_readme_size():
@@ -149,3 +167,5 @@ def test_checks_catch_planted_bugs(tmp_path: Path):
     shared, models = "../" + "shared", "MODELS." + "md"
     assert outside_pointers(f"see {shared}/seeds/000.txt") and outside_pointers(f"{models} restates it")
     assert outside_pointers("see docs/architecture.md") == []
+    assert outside_pointers("the generic family (issue 20)") and outside_pointers("see task #7")
+    assert outside_pointers("a 2-s issue of tensions") == []

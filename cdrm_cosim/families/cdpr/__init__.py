@@ -1,4 +1,4 @@
-"""The generic CDPR family's controller side (issue 20, ``docs/families/cdpr.md``): the model
+"""The generic CDPR family's controller side (``docs/families/cdpr.md``): the model
 (:mod:`~cdrm_cosim.families.cdpr.model`, any rigid platform pulled by n cables from its robot
 file), the task-space PD with gravity compensation ``cdpr_pd`` and the computed torque
 ``cdpr_computed_torque`` (:mod:`~cdrm_cosim.families.cdpr.control`) and the Slotine–Li

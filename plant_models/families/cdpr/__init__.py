@@ -36,7 +36,7 @@ def _split(params) -> dict:
 FAMILY = PlantFamily(
     name="cdpr",
     description="Generic cable-driven parallel robot from its robot file: a rigid platform pulled by n cables, "
-                "planar, spatial or translational (issue 20)",
+                "planar, spatial or translational (docs/families/cdpr.md)",
     parameters_from_table=parameters_from_table,
     robots_dir=Path(__file__).resolve().parent / "robots",
     levels={
