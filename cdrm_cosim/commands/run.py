@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, help="run directory (default runs/<experiment name>); with several "
                                                  "experiments, the directory that holds one run directory each")
     parser.add_argument("--report", type=Path, metavar="REPORT.md", help="then write a report of the runs (cdrm-cosim report)")
-    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-figures", action="store_true", help="skip the runs' PNG figures (a --report still draws its own)")
     parser.add_argument("--force", action="store_true",
                         help="replace a previous run in the run directory (its results.csv, run.json and PNGs)")
     parser.add_argument("--jobs", default="auto", metavar="N|auto",
