@@ -247,30 +247,46 @@ def test_libcosim_runs_the_exported_ssp_as_we_do(two_plants, tmp_path):
         assert difference <= 1e-12, (name, variable, difference)
 
 
-def test_an_all_fmu_pid_loop_round_trips_and_runs_in_libcosim_one_step_later(tmp_path):
-    """pid_mass_spring with its quintic and PID as their FMU forms (``--fmu-form``): three FMU
-    components, the PID marked cdrm:FeedThrough. Our import runs it as the Python blocks run,
-    bit for bit. libcosim steps every FMU on the values of the last transfer, so the PID's
-    command at t uses the measurement of t − h: its run equals ours with the PID imported as a
-    plain (not feed-through) FMU block, and differs from the loop by that step of delay."""
-    shipped = REPO / "experiments/pid_mass_spring.toml"
-    duration = ["experiment.duration=0.5"]
-    ssp = export_ssp(load_experiment(shipped, duration, None, True), tmp_path / "pid.ssp").path
-    assert our_read_ssd(zipfile.ZipFile(ssp), ssp).components[1].feedthrough  # (reference, controller, plant)
-    python = cdrm_cosim.run(shipped, set={"experiment.duration": 0.5}, out=tmp_path / "python", jobs=1).results
+#: the all-FMU loops of generic blocks and a plant (``--fmu-form``): experiment, its step (s), the
+#: steps compared, the [component, variable] pairs compared with libcosim and FMPy
+ALL_FMU_LOOPS = {
+    "pid_mass_spring": (1e-3, 500, [["plant", "position"], ["controller", "command"]]),
+    "cdrm8_pid_joint_torque": (5e-4, 500, [["plant", "q[3]"], ["plant", "q[8]"], ["controller", "command[3]"]]),
+    "kntu_pid_wrench": (1e-3, 500, [["plant", "pose[2]"], ["plant", "pose[3]"], ["controller", "command[2]"]]),
+}
+
+
+@pytest.mark.parametrize("name", list(ALL_FMU_LOOPS))
+def test_an_all_fmu_pid_loop_round_trips_and_runs_in_libcosim_and_fmpy_one_step_later(name, tmp_path):
+    """A loop of generic blocks with their FMU forms (``--fmu-form``) and a plant FMU: every
+    component an FMU, the PID marked cdrm:FeedThrough. Our import runs it as the Python blocks
+    run, bit for bit. libcosim and FMPy step every FMU on the values of the last transfer, so
+    the PID's command at t uses the measurement of t − h: their runs equal ours with the PID
+    imported as a plain (not feed-through) FMU block (libcosim's value after step k our row k,
+    FMPy's our row k + 1, as the module docstring says), and differ from the loop by that step
+    of delay."""
+    step, steps, pairs = ALL_FMU_LOOPS[name]
+    shipped = REPO / f"experiments/{name}.toml"
+    duration = steps * step
+    ssp = export_ssp(load_experiment(shipped, [f"experiment.duration={duration}"], None, True), tmp_path / "pid.ssp").path
+    assert [c.feedthrough for c in our_read_ssd(zipfile.ZipFile(ssp), ssp).components if c.name == "controller"] == [True]
+    python = cdrm_cosim.run(shipped, set={"experiment.duration": duration}, out=tmp_path / "python", jobs=1).results
     imported = cdrm_cosim.run(ssp, out=tmp_path / "imported", jobs=1).results
-    columns = ["reference.q", "controller.command", "plant.position", "plant.velocity"]
-    for column in columns:
+    assert [c for c in python.columns if c not in imported.columns] == []
+    for column in python.columns:
         assert imported[column].to_numpy().tobytes() == python[column].to_numpy().tobytes(), column
     delayed = tmp_path / "delayed.toml"
     delayed.write_text(f'ssp = "{ssp}"\n[blocks.controller]\nfeedthrough = false\n')
     plain = cdrm_cosim.run(delayed, out=tmp_path / "delayed", jobs=1).results
-    pairs = [["plant", "position"], ["controller", "command"]]
-    rows = _libcosim_rows(tmp_path, ssp, pairs, 500)
-    for i, (name, variable) in enumerate(pairs):
-        libcosim = rows[:, i + 1]
-        assert np.abs(libcosim - plain[f"{name}.{variable}"].to_numpy()[1:501]).max() <= 1e-12, variable
-    assert np.abs(rows[:, 1] - python["plant.position"].to_numpy()[1:501]).max() > 1e-3  # the step of delay shows
+    rows = _libcosim_rows(tmp_path, ssp, pairs, steps)
+    fmpy = simulate_ssp(str(ssp), stop_time=duration, step_size=step)
+    assert len(fmpy) == steps
+    for i, (component, variable) in enumerate(pairs):
+        ours = plain[f"{component}.{variable}"].to_numpy()[1:steps + 1]
+        assert np.abs(rows[:, i + 1] - ours).max() <= 1e-12, ("libcosim", variable)
+        assert np.abs(fmpy[f"{component}.{variable}"] - ours).max() <= 1e-12, ("FMPy", variable)
+    first = f"{pairs[0][0]}.{pairs[0][1]}"
+    assert np.abs(rows[:, 1] - python[first].to_numpy()[1:steps + 1]).max() > 1e-4  # the step of delay shows
 
 
 def test_a_split_robot_plant_with_array_ports_runs_in_libcosim_as_we_import_it(tmp_path):
