@@ -15,6 +15,7 @@ apply parameter bindings itself: it gets the same values through ``parameter_set
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import os
@@ -166,6 +167,8 @@ def test_our_import_of_the_ssp_reproduces_our_run_bitwise(two_plants, tmp_path):
     assert imported.status == "complete"
     assert (tmp_path / "run_ssp" / "results.csv").read_bytes() == (ssp.parent / "run_toml" / "results.csv").read_bytes()
     assert imported.units["a.position"] == "m"
+    files = json.loads((tmp_path / "run_ssp" / "run.json").read_text())["files"]  # the package is the experiment file
+    assert "ssp" not in files and [e["path"] for e in files["experiment"]] == [str(ssp)]
 
 
 def test_fmpy_simulate_ssp_equals_our_run(two_plants):
@@ -367,6 +370,9 @@ def test_an_experiment_file_gives_an_ssp_its_steps_duration_and_outputs(two_plan
     run = cdrm_cosim.run(experiment, out=tmp_path / "run", jobs=1)
     assert list(run.results.columns) == ["time", "b.position"] and len(run.results) == 501
     np.testing.assert_array_equal(run.results["b.position"], ours["b.position"][:501])
+    files = json.loads((tmp_path / "run" / "run.json").read_text())["files"]  # the package's provenance
+    assert files["ssp"] == [{"path": str(ssp), "sha256": hashlib.sha256(ssp.read_bytes()).hexdigest(),
+                             "used_by": [str(experiment)]}]
 
 
 # --------------------------------------------------------------------------- bad input

@@ -329,16 +329,37 @@ def _robot_files(experiment: Experiment) -> list[dict]:
     return list(entries.values())
 
 
+def _ssp_package(chain: list[Path]) -> list[dict]:
+    """The SSP package an experiment file's ``ssp`` key names (the first file of its ``extends``
+    chain that has one; the path relative to the experiment file, as the loader takes it) with
+    its sha256, or nothing (a run of the ``.ssp`` itself lists it as the experiment file)."""
+    for path in chain:
+        if path.suffix == ".ssp":
+            return []
+        try:
+            name = tomllib.loads(path.read_text(encoding="utf-8")).get("ssp")
+        except (OSError, ValueError, tomllib.TOMLDecodeError):
+            return []
+        if isinstance(name, str):
+            package = chain[0].parent / name
+            return [{"path": str(package), "sha256": _sha256(package), "used_by": [str(path)]}]
+    return []
+
+
 def provenance(experiment: Experiment, argv: list[str] | None) -> dict:
     """run.json's provenance keys: ``command`` (the argv, or None from the Python API),
     ``host``, ``toolchain`` (git commit and dirty flag, or None) and ``files`` (sha256 of the
-    experiment file(s) and of every robot file used, each ``extends`` chain whole)."""
+    experiment file(s), each ``extends`` chain whole, of the SSP package an experiment file's
+    ``ssp`` names (key ``ssp``, only then) and of every robot file used)."""
+    chain = extends_chain(experiment.path, lambda name, directory: directory / name)
+    package = _ssp_package(chain)
     return {
         "command": list(argv) if argv is not None else None,
         "host": host_description(),
         "toolchain": toolchain_revision(),
         "files": {
-            "experiment": _file_entries(extends_chain(experiment.path, lambda name, directory: directory / name)),
+            "experiment": _file_entries(chain),
+            **({"ssp": package} if package else {}),
             "robots": _robot_files(experiment),
         },
     }
