@@ -386,16 +386,11 @@ def test_a_missing_or_garbled_package_is_a_one_line_error(two_plants, tmp_path, 
     ("<ssd:Connections>", '<ssd:SignalDictionaries><ssd:SignalDictionary name="d" /></ssd:SignalDictionaries>'
                           "<ssd:Connections>",
      ("ssd:System 'two_plants'", "signal dictionaries (ssd:SignalDictionaries) are not supported")),
-    ("</ssd:Elements>", '<ssd:System name="inner" /></ssd:Elements>',
-     ("SystemStructure.ssd: ssd:System 'inner'", "nested systems are not supported")),
     ('type="application/x-fmu-sharedlibrary" source="resources/b.fmu"',
      'type="application/x-ssp-definition" source="resources/b.fmu"',
      ("ssd:Component 'b'", "component type 'application/x-ssp-definition' is not supported")),
     ('startConnector="velocity" endElement="b"', 'startConnector="speed" endElement="b"',
      ("ssd:Connection a.speed -> b.force", "element 'a' has no connector 'speed'")),
-    ('endElement="a" endConnector="force" />',
-     'endElement="a" endConnector="force"><ssc:LinearTransformation factor="2" /></ssd:Connection>',
-     ("ssd:Connection b.velocity -> a.force", "ssc:LinearTransformation is not supported")),
 ])
 def test_unsupported_or_wrong_elements_are_one_line_errors(two_plants, tmp_path, old, new, fragments):
     bad = _edited(two_plants[1], tmp_path / "bad.ssp", old, new)
@@ -527,9 +522,7 @@ def test_an_omsimulator_parameter_mapping_is_applied(omsimulator, tmp_path):
 
 
 @pytest.mark.parametrize("name, fragments", [
-    ("LinearTransformation", ("ssd:Connection Gain1.y -> Add1.u1", "ssc:LinearTransformation is not supported")),
-    ("import_export_parameters1", ("ssd:System 'foo'", "nested systems are not supported")),
-    ("dcmotor", ("ssd:System 'SuT'", "nested systems are not supported")),
+    ("dcmotor", ("ssd:Component 'SuT.edrive_mass'", "implementation 'ModelExchange' is not supported")),
     ("embrace", ("blocks.ECS_SW.fmu", "Failed to validate modelDescription.xml")),
     ("replaceSubmodel4", ("blocks.B.fmu", "no binary for this platform")),
     ("LOC", ("ssd:Component 'System'", "is not in the package")),

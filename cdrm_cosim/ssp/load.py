@@ -1,11 +1,16 @@
 """An SSP package as an experiment table (docs/ssp.md): what ``cdrm-cosim run X.ssp`` runs, and
 what ``ssp = "X.ssp"`` at the top of an experiment file adds to it.
 
-Each FMU component becomes a block ``fmu = "<its FMU, extracted>"`` whose start values are
-the parameter values bound to it (the system's bindings over the component's own); the
-connections between components become connections of whole ports (an array port ``q`` is
-the connectors ``q[1]..q[n]``, joined element k to element k); a system input connector's
-value becomes the start value of what it drives (an input without a connection keeps it).
+Each FMU component becomes a block ``fmu = "<its FMU, extracted>"`` (a component inside the
+sub-system ``S`` the block ``S_comp``: :mod:`cdrm_cosim.ssp.ssd` reads the package flat) whose
+start values are the parameter values bound to it (the system's bindings over the component's
+own); the connections between components become connections of whole ports (an array port
+``q`` is the connectors ``q[1]..q[n]``, joined element k to element k); a system connector's
+value becomes the start value of what it drives (an input without a connection keeps it). A
+connection with an ``ssc:LinearTransformation`` goes through a ``linear`` block
+(:mod:`cdrm_cosim.blocks.generic.linear`, feed-through, at the receiving block's step) named
+``TARGET_PORT_linear``: the input receives factor · u + offset at the communication point at
+which a plain connection delivers u.
 The step of a component is the experiment's ``[blocks.NAME] period``, else its
 ``osp:StepSizeHint``, else the system's base step (``osp:FixedStepAlgorithm`` or
 OMSimulator's ``oms:FixedStepMaster``), else a one-line error; the duration is the
@@ -57,12 +62,17 @@ def _extracted(archive: zipfile.ZipFile, ssp: Path, members: list[str]) -> Path:
     return directory
 
 
+def _where(component: Component) -> str:
+    """A component as messages name it: its path in the ssd (``S.comp`` in a sub-system)."""
+    return f"{SSD_NAME}: ssd:Component {component.path or component.name!r}"
+
+
 def _variables(component: Component, fmu: Path, ssp: Path) -> list:
     """The model variables of a component's FMU."""
     try:
         return read_model_description(str(fmu), validate=False).modelVariables
     except Exception as err:  # fmpy raises several kinds for a bad archive or XML
-        raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}",
+        raise ConfigError(ssp, _where(component),
                           f"cannot read {component.source}: {' '.join(str(err).split())}") from None
 
 
@@ -75,15 +85,17 @@ def _ports(component: Component, variables: list, ssp: Path) -> dict[str, tuple[
         try:
             ports = group_ports(numeric)
         except ValueError as err:
-            raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}", str(err)) from None
+            raise ConfigError(ssp, _where(component), str(err)) from None
         for port, elements in ports.items():
             for index, variable in enumerate(elements):
                 found[variable.name] = (kind, port, index, len(elements))
     return found
 
 
-def _connections(structure: SystemStructure, ports: dict[str, dict], ssp: Path) -> list[str]:
-    """The connections between components as whole-port connections ``"a.p -> b.q"``."""
+def _connections(structure: SystemStructure, ports: dict[str, dict], periods: dict[str, float],
+                 ssp: Path) -> tuple[list[str], dict[str, dict]]:
+    """The connections between components as whole-port connections ``"a.p -> b.q"``, and the
+    ``linear`` blocks the transformed ones go through (by name)."""
     groups: dict[tuple[str, str, str, str], list[tuple[int, int, int, int, Connection]]] = {}
     for c in structure.connections:
         if c.start_element is None or c.end_element is None:
@@ -101,7 +113,7 @@ def _connections(structure: SystemStructure, ports: dict[str, dict], ssp: Path) 
             ends.append(port)
         (_k, source_port, i, n), (_k2, target_port, j, m) = ends
         groups.setdefault((c.start_element, source_port, c.end_element, target_port), []).append((i, j, n, m, c))
-    connections = []
+    connections, linear = [], {}
     for (source, source_port, target, target_port), pairs in groups.items():
         n, m = pairs[0][2], pairs[0][3]
         if n != m or sorted((i, j) for i, j, *_rest in pairs) != [(k, k) for k in range(n)]:
@@ -110,17 +122,26 @@ def _connections(structure: SystemStructure, ports: dict[str, dict], ssp: Path) 
                                    f"{c.end_element}.{c.end_connector}",
                               f"joins part of the port {source}.{source_port} ({n} elements) to {target}.{target_port} "
                               f"({m}); supported: every element k to element k of ports of one size")
-        connections.append(f"{source}.{source_port} -> {target}.{target_port}")
-    return connections
+        elements = [c for _i, _j, _n, _m, c in sorted(pairs, key=lambda pair: pair[1])]
+        if all((c.factor, c.offset) == (1.0, 0.0) for c in elements):
+            connections.append(f"{source}.{source_port} -> {target}.{target_port}")
+            continue
+        name = _linear_name(target, target_port, ports, elements[0], ssp)
+        linear[name] = {"type": "linear", "period": periods[target],
+                        "params": {"factor": [c.factor for c in elements], "offset": [c.offset for c in elements]}}
+        connections += [f"{source}.{source_port} -> {name}.u", f"{name}.y -> {target}.{target_port}"]
+    return connections, linear
 
 
-def _system_inputs(structure: SystemStructure) -> dict[str, dict]:
-    """The start values the system's own connector values give the connectors they drive."""
-    starts: dict[str, dict] = {}
-    for c in structure.connections:
-        if c.start_element is None and c.end_element is not None and c.start_connector in structure.connector_values:
-            starts.setdefault(c.end_element, {})[c.end_connector] = structure.connector_values[c.start_connector]
-    return starts
+def _linear_name(target: str, port: str, ports: dict[str, dict], connection: Connection, ssp: Path) -> str:
+    """The name of the ``linear`` block of a transformed connection into ``target.port``."""
+    name = re.sub(r"[^A-Za-z0-9_-]", "_", f"{target}_{port}_linear")
+    reason = valid_name(name) or ("is the name of a component" if name in ports else None)
+    if reason:
+        raise ConfigError(ssp, f"{SSD_NAME}: ssd:Connection {connection.start_element}.{connection.start_connector} -> "
+                               f"{connection.end_element}.{connection.end_connector}",
+                          f"the block {name!r} of its ssc:LinearTransformation: {reason}")
+    return name
 
 
 def _name(structure: SystemStructure, ssp: Path) -> str:
@@ -143,11 +164,13 @@ def _package(ssp: Path, path: Path) -> tuple[SystemStructure, Path]:
         raise ConfigError(ssp, "", f"not an SSP package (not a zip archive: {err})") from None
     with archive:
         structure = read_ssd(archive, ssp)
+        if not structure.components:
+            raise ConfigError(ssp, SSD_NAME, "no FMU component in the system or its sub-systems (nothing to run)")
         if structure.start_time != 0.0:
             raise ConfigError(ssp, f"{SSD_NAME}: ssd:DefaultExperiment",
                               f"startTime {structure.start_time:g} s is not supported (runs start at 0 s)")
         for component in structure.components:
-            where = f"{SSD_NAME}: ssd:Component {component.name!r}"
+            where = _where(component)
             reason = valid_name(component.name)
             if reason:
                 raise ConfigError(ssp, where, f"as a block name: {reason}")
@@ -161,7 +184,7 @@ def _period(component: Component, structure: SystemStructure, given: dict, ssp: 
     for period in (given.get("period"), component.step_s, structure.base_step_s):
         if period is not None:
             return period
-    raise ConfigError(ssp, f"{SSD_NAME}: ssd:Component {component.name!r}",
+    raise ConfigError(ssp, _where(component),
                       f"no step size: give [blocks.{component.name}] period in an experiment file with "
                       f"ssp = \"{ssp.name}\", or an osp:StepSizeHint in the package")
 
@@ -178,7 +201,6 @@ def ssp_table(table: dict, path: Path) -> dict:
     structure, directory = _package(ssp, path)
     given = {block: spec for block, spec in table.get("blocks", {}).items() if isinstance(spec, dict)} \
         if isinstance(table.get("blocks"), dict) else {}
-    inputs = _system_inputs(structure)
     ports, blocks = {}, {}
     for component in structure.components:
         fmu = directory / component.source
@@ -186,8 +208,7 @@ def ssp_table(table: dict, path: Path) -> dict:
         ports[component.name] = _ports(component, variables, ssp)
         names = {v.name for v in variables}
         # a parameter naming no variable of the FMU is ignored, as SSP lets tools do
-        start = {name: value for name, value in {**component.parameters, **inputs.get(component.name, {})}.items()
-                 if name in names}
+        start = {name: value for name, value in component.parameters.items() if name in names}
         blocks[component.name] = {"fmu": str(fmu), "period": _period(component, structure,
                                                                      given.get(component.name, {}), ssp),
                                   "start": start, **({"feedthrough": True} if component.feedthrough else {})}
@@ -198,6 +219,7 @@ def ssp_table(table: dict, path: Path) -> dict:
     elif "duration" not in experiment:
         raise ConfigError(ssp, f"{SSD_NAME}: ssd:DefaultExperiment",
                           f"no stopTime: give [experiment] duration in an experiment file with ssp = \"{ssp.name}\"")
+    connections, linear = _connections(structure, ports, {name: spec["period"] for name, spec in blocks.items()}, ssp)
     rest = {key: value for key, value in table.items() if key != "ssp"}
-    return deep_merge(rest, {"experiment": {**defaults, **experiment}, "blocks": deep_merge(blocks, given),
-                             "connections": _connections(structure, ports, ssp) + list(table.get("connections", []))})
+    return deep_merge(rest, {"experiment": {**defaults, **experiment}, "blocks": deep_merge({**blocks, **linear}, given),
+                             "connections": connections + list(table.get("connections", []))})

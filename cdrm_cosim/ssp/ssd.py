@@ -6,7 +6,12 @@ connectors, the connections, the parameter values bound to each component, the d
 experiment and the step sizes. Reading (:func:`read_ssd`) resolves every parameter binding
 (SSV file or inline, with an SSM mapping file or inline) into start values per component and
 refuses what it does not support with a one-line :class:`ConfigError` naming the file, the
-element and the reason. Step sizes travel in the Open Simulation Platform's annotations
+element and the reason. A package's sub-systems (``ssd:System`` inside the system) are read
+flat: each FMU component inside the sub-system ``S`` is the component ``S_comp``, a connection
+through a sub-system's connectors (at any depth, fanning out) is the connection from the
+component that drives it to each component it reaches, an ``ssc:LinearTransformation`` on the
+way gives the connection its factor and offset, and a sub-system's bindings reach its
+components and connectors (an outer system's over an inner one's). Step sizes travel in the Open Simulation Platform's annotations
 (``com.opensimulationplatform``: ``osp:StepSizeHint`` per component, ``osp:FixedStepAlgorithm
 baseStepSize`` in the default experiment), which libcosim reads; SSP 1.0 itself has no place for
 them. OMSimulator's ``oms:FixedStepMaster stepSize`` is read as the base step too.
@@ -18,7 +23,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path, PurePosixPath
 from typing import Union
 
@@ -86,17 +91,23 @@ class Component:
     step_s: float | None = None
     parameters: dict[str, Value] = field(default_factory=dict)
     feedthrough: bool = False  #: its outputs at t from its inputs at t (``cdrm:FeedThrough``)
+    #: its path in the ssd, ``S.comp`` inside the sub-system ``S`` ("" for one written here);
+    #: ``name`` is then the block name ``S_comp``
+    path: str = ""
 
 
 @dataclass(frozen=True)
 class Connection:
     """``start_element.start_connector -> end_element.end_connector``; an element of None is the
-    system itself (an open connector of the system)."""
+    system itself (an open connector of the system). The end receives ``factor`` · start +
+    ``offset`` (an ``ssc:LinearTransformation``; 1 and 0 for a plain connection)."""
 
     start_element: str | None
     start_connector: str
     end_element: str | None
     end_connector: str
+    factor: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -113,6 +124,33 @@ class SystemStructure:
     stop_time: float | None = None
     base_step_s: float | None = None
     connector_values: dict[str, Value] = field(default_factory=dict)
+
+
+#: a connector while reading: (the path of its element from the top system, () for the top
+#: system itself; the connector's name)
+_Endpoint = tuple[tuple[str, ...], str]
+
+
+@dataclass
+class _Scope:
+    """One system of the hierarchy while reading: its path, its connectors, its FMU components
+    (name → block name) and its sub-systems (name → scope)."""
+
+    path: tuple[str, ...]
+    connectors: tuple[Connector, ...]
+    components: dict[str, str] = field(default_factory=dict)
+    systems: dict[str, "_Scope"] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class _Link:
+    """An ``ssd:Connection`` into a connector: where it starts, its transformation and where
+    it is (for messages)."""
+
+    start: _Endpoint
+    factor: float
+    offset: float
+    at: str
 
 
 # --------------------------------------------------------------------------- units
@@ -246,6 +284,14 @@ class _Reader:
 
     def __init__(self, archive: zipfile.ZipFile, file: Path):
         self.archive, self.file = archive, file
+        #: what the systems read give, all levels together: the components (as blocks), their
+        #: connectors by path, their start values by block, the connectors' values (from
+        #: bindings) and the connection into each connector
+        self.components: list[Component] = []
+        self.component_connectors: dict[tuple[str, ...], tuple[Connector, ...]] = {}
+        self.parameters: dict[str, dict[str, Value]] = {}
+        self.values: dict[_Endpoint, Value] = {}
+        self.drivers: dict[_Endpoint, _Link] = {}
 
     def fail(self, where: str, reason: str) -> ConfigError:
         return ConfigError(self.file, where, reason)
@@ -282,48 +328,78 @@ class _Reader:
         if len(systems) != 1:
             raise self.fail(SSD_NAME, f"needs one ssd:System, has {len(systems)}")
         system = systems[0]
-        if system.find(_q("ssd:SignalDictionaries")) is not None:
-            raise self.fail(f"{SSD_NAME}: ssd:System {system.get('name')!r}",
-                            "signal dictionaries (ssd:SignalDictionaries) are not supported")
-        where = SSD_NAME  # the elements of the one system are named without it (messages stay short)
-        connectors = self.connectors(system, where)
-        components, component_bindings = [], {}
-        elements = system.find(_q("ssd:Elements"))
-        for element in (elements if elements is not None else ()):
-            name = element.get("name", "")
-            at = f"{SSD_NAME}: {_shown(element.tag)} {name!r}"
-            if element.tag == _q("ssd:System"):
-                raise self.fail(at, "nested systems are not supported (one system of FMU components)")
-            if element.tag != _q("ssd:Component"):
-                raise self.fail(at, "not supported (an ssd:Elements entry must be an FMU ssd:Component)")
-            if element.get("type", FMU_TYPE) != FMU_TYPE:
-                raise self.fail(at, f"component type {element.get('type')!r} is not supported (FMUs only: {FMU_TYPE})")
-            if element.get("implementation", "any") == "ModelExchange":
-                raise self.fail(at, "implementation 'ModelExchange' is not supported (co-simulation FMUs)")
-            components.append((name, self.member(element.get("source", ""), at), self.connectors(element, at),
-                               self.step_hint(element, at), self.feedthrough(element)))
-            component_bindings[name] = self.bindings(element, at)
-        names = [c[0] for c in components]
-        if len(set(names)) != len(names):
-            raise self.fail(where, "two elements share a name")
-        connections = self.connections(system, where, {name: c for name, _s, c, _h, _f in components}, connectors)
-        system_values = self.bindings(system, where)
-        parameters: dict[str, dict[str, Value]] = {name: dict(component_bindings[name]) for name in names}
-        connector_values = {}
-        for name, value in system_values.items():  # the system's bindings win over its components' own
-            element, dot, variable = name.partition(".")
-            if dot and element in parameters:
-                parameters[element][variable] = value
-            elif any(c.name == name for c in connectors):
-                connector_values[name] = value
-            # a parameter naming nothing of the system is ignored, as SSP lets tools do (libcosim too)
+        top = self.system(system, ())
+        connections = self.resolved()
         start, stop, base_step = self.default_experiment(root, system)
         return SystemStructure(
             name=root.get("name", ""), system=system.get("name", ""),
-            components=tuple(Component(name, source, conns, hint, parameters[name], feedthrough)
-                             for name, source, conns, hint, feedthrough in components),
-            connections=connections, connectors=connectors, start_time=start, stop_time=stop,
-            base_step_s=base_step, connector_values=connector_values)
+            components=tuple(replace(c, parameters=self.parameters[c.name]) for c in self.components),
+            connections=connections, connectors=top.connectors, start_time=start, stop_time=stop,
+            base_step_s=base_step,
+            connector_values={name: value for (path, name), value in self.values.items() if not path})
+
+    @staticmethod
+    def at(path: tuple[str, ...]) -> str:
+        """Where the elements of the system at ``path`` are named: the top system's without it
+        (messages stay short), a sub-system's as ``ssd:System 'S.T'``."""
+        return f"{SSD_NAME}: ssd:System {'.'.join(path)!r}" if path else SSD_NAME
+
+    def system(self, system: ET.Element, path: tuple[str, ...]) -> _Scope:
+        """Read a system and, depth first, its sub-systems: their FMU components (as blocks
+        named by their path), connections (:attr:`drivers`) and parameter bindings (an outer
+        system's over an inner one's, a system's over its components' own)."""
+        where = self.at(path)
+        if system.find(_q("ssd:SignalDictionaries")) is not None:
+            raise self.fail(f"{SSD_NAME}: ssd:System {'.'.join(path) or system.get('name')!r}",
+                            "signal dictionaries (ssd:SignalDictionaries) are not supported")
+        scope = _Scope(path, self.connectors(system, where))
+        elements = system.find(_q("ssd:Elements"))
+        for element in (elements if elements is not None else ()):
+            name = element.get("name", "")
+            if name in scope.components or name in scope.systems:
+                raise self.fail(where, "two elements share a name")
+            if element.tag == _q("ssd:System"):
+                scope.systems[name] = self.system(element, path + (name,))
+            else:
+                scope.components[name] = self.component(element, path + (name,))
+        self.connections(system, scope)
+        for name, value in self.bindings(system, where).items():
+            self.assign(scope, name, value)
+        return scope
+
+    def component(self, element: ET.Element, path: tuple[str, ...]) -> str:
+        """Read an FMU component at ``path``; its block name (the path joined by ``_``)."""
+        at = f"{SSD_NAME}: {_shown(element.tag)} {'.'.join(path)!r}"
+        if element.tag != _q("ssd:Component"):
+            raise self.fail(at, "not supported (an ssd:Elements entry must be an FMU ssd:Component or an ssd:System)")
+        if element.get("type", FMU_TYPE) != FMU_TYPE:
+            raise self.fail(at, f"component type {element.get('type')!r} is not supported (FMUs only: {FMU_TYPE})")
+        if element.get("implementation", "any") == "ModelExchange":
+            raise self.fail(at, "implementation 'ModelExchange' is not supported (co-simulation FMUs)")
+        block = "_".join(path)
+        clash = next((c.path for c in self.components if c.name == block), None)
+        if clash is not None:
+            raise self.fail(at, f"its block name {block!r} (a sub-system's component is named SYSTEM_COMPONENT) is "
+                                f"that of ssd:Component {clash!r} too")
+        connectors = self.connectors(element, at)
+        self.components.append(Component(block, self.member(element.get("source", ""), at), connectors,
+                                         self.step_hint(element, at), feedthrough=self.feedthrough(element),
+                                         path=".".join(path)))
+        self.component_connectors[path] = connectors
+        self.parameters[block] = self.bindings(element, at)
+        return block
+
+    def assign(self, scope: _Scope, name: str, value: Value) -> None:
+        """A value a system's binding gives: ``element.variable`` to a component's start values,
+        ``system.name`` on to that sub-system, a connector's name to the connector."""
+        element, dot, rest = name.partition(".")
+        if dot and element in scope.components:
+            self.parameters[scope.components[element]][rest] = value
+        elif dot and element in scope.systems:
+            self.assign(scope.systems[element], rest, value)
+        elif any(c.name == name for c in scope.connectors):
+            self.values[(scope.path, name)] = value
+        # a parameter naming nothing of the system is ignored, as SSP lets tools do (libcosim too)
 
     def connectors(self, element: ET.Element, where: str) -> tuple[Connector, ...]:
         found = []
@@ -357,24 +433,94 @@ class _Reader:
             raise self.fail(where, f"expected a finite time >= 0 s, got {text!r}")
         return value
 
-    def connections(self, system: ET.Element, where: str, components: dict[str, tuple[Connector, ...]],
-                    connectors: tuple[Connector, ...]) -> tuple[Connection, ...]:
-        found = []
+    def connections(self, system: ET.Element, scope: _Scope) -> None:
+        """A system's connections as links into :attr:`drivers` (one driver per connector)."""
+        where = self.at(scope.path)
         for item in system.findall(f"{_q('ssd:Connections')}/{_q('ssd:Connection')}"):
             ends = [(item.get(f"{side}Element") or None, item.get(f"{side}Connector", "")) for side in ("start", "end")]
             at = f"{where}: ssd:Connection {'.'.join(filter(None, ends[0]))} -> {'.'.join(filter(None, ends[1]))}"
-            for child in item:
-                if child.tag not in (_q("ssd:ConnectionGeometry"), _q("ssd:Annotations")):
-                    raise self.fail(at, f"{_shown(child.tag)} is not supported (connections copy values unchanged)")
-            for element, connector in ends:
-                known = connectors if element is None else components.get(element)
-                if known is None:
-                    raise self.fail(at, f"no element {element!r} in the system")
-                if not any(c.name == connector for c in known):
-                    owner = "the system" if element is None else f"element {element!r}"
-                    raise self.fail(at, f"{owner} has no connector {connector!r}")
-            found.append(Connection(*ends[0], *ends[1]))
+            (start, start_type), (end, end_type) = (self.endpoint(scope, element, connector, at)
+                                                    for element, connector in ends)
+            factor, offset = self.transformation(item, at, end_type or start_type)
+            if end in self.drivers:
+                raise self.fail(at, f"{self.label(end)} is driven by two connections "
+                                    f"(the other: {self.drivers[end].at.rpartition(': ')[2]})")
+            self.drivers[end] = _Link(start, factor, offset, at)
+
+    def endpoint(self, scope: _Scope, element: str | None, connector: str, at: str) -> tuple[_Endpoint, str]:
+        """A connection end in ``scope`` as an endpoint, with its connector's SSP type."""
+        if element is None:
+            known, path = scope.connectors, scope.path
+        elif element in scope.components:
+            path = scope.path + (element,)
+            known = self.component_connectors[path]
+        elif element in scope.systems:
+            known, path = scope.systems[element].connectors, scope.path + (element,)
+        else:
+            raise self.fail(at, f"no element {element!r} in the system")
+        found = next((c for c in known if c.name == connector), None)
+        if found is None:
+            owner = "the system" if element is None else f"element {element!r}"
+            raise self.fail(at, f"{owner} has no connector {connector!r}")
+        return (path, connector), found.type
+
+    def transformation(self, connection: ET.Element, at: str, type_: str) -> tuple[float, float]:
+        """(factor, offset) of a connection's ``ssc:LinearTransformation`` ((1, 0) without one);
+        a mapping transformation, or a linear one on a connector not Real, is refused."""
+        factor, offset = 1.0, 0.0
+        for child in connection:
+            if child.tag in (_q("ssd:ConnectionGeometry"), _q("ssd:Annotations")):
+                continue
+            if child.tag != _q("ssc:LinearTransformation"):
+                raise self.fail(at, f"{_shown(child.tag)} is not supported (a connection copies values unchanged or "
+                                    "through an ssc:LinearTransformation)")
+            if type_ not in ("Real", ""):
+                raise self.fail(at, f"ssc:LinearTransformation on a {type_} connector is not supported (Real only)")
+            factor = self.value("Real", child.get("factor", "1"), f"{at}: ssc:LinearTransformation factor")
+            offset = self.value("Real", child.get("offset", "0"), f"{at}: ssc:LinearTransformation offset")
+        return factor, offset
+
+    def label(self, endpoint: _Endpoint) -> str:
+        """An endpoint as the ssd names it: ``S.comp.u``, ``S.u``, or the top system's ``u``."""
+        return ".".join(endpoint[0] + (endpoint[1],))
+
+    def resolved(self) -> tuple[Connection, ...]:
+        """The connections into component connectors and the top system's connectors, each
+        traced back through the sub-systems' connectors to a component or top-system connector
+        (the transformations on the way composed); a sub-system connector that only a value
+        drives gives that value to what it reaches, as a top-system connector's value does."""
+        found = []
+        for end, link in self.drivers.items():
+            if end[0] and end[0] not in self.component_connectors:
+                continue  # a sub-system's connector: passed through
+            source, factor, offset = self.traced(end, link)
+            value = self.values.get(source)
+            if end[0] and value is not None:  # (the system's bindings win over the components' own)
+                self.parameters["_".join(end[0])][end[1]] = value if (factor, offset) == (1.0, 0.0) \
+                    else factor * value + offset
+            if source[0] in self.component_connectors or not source[0]:
+                found.append(Connection("_".join(source[0]) or None, source[1], "_".join(end[0]) or None, end[1],
+                                        factor, offset))
         return tuple(found)
+
+    def traced(self, end: _Endpoint, link: _Link) -> tuple[_Endpoint, float, float]:
+        """What drives ``end`` (through ``link``) past the sub-systems' connectors: a component's
+        or the top system's connector, or a sub-system connector with a value and no driver;
+        with the transformations on the way composed into one (factor, offset)."""
+        factor, offset, source, seen = link.factor, link.offset, link.start, [end]
+        while source[0] and source[0] not in self.component_connectors:
+            if source in seen:
+                raise self.fail(link.at, "a cycle of pass-through connectors: "
+                                         + " -> ".join(self.label(e) for e in seen[seen.index(source):] + [source]))
+            seen.append(source)
+            upstream = self.drivers.get(source)
+            if upstream is None:
+                if source not in self.values:
+                    raise self.fail(f"{self.at(source[0])}: ssd:Connector {source[1]!r}",
+                                    f"drives {self.label(end)} but is driven by nothing and has no value")
+                return source, factor, offset
+            factor, offset, source = factor * upstream.factor, factor * upstream.offset + offset, upstream.start
+        return source, factor, offset
 
     def default_experiment(self, root: ET.Element, system: ET.Element) -> tuple[float, float | None, float | None]:
         """Start and stop time (s) and the base step (s) or None."""
@@ -484,7 +630,8 @@ class _Reader:
 
 
 def read_ssd(archive: zipfile.ZipFile, file: Path) -> SystemStructure:
-    """The system structure of the package ``archive`` (the file ``file``), every parameter
-    binding resolved into start values (:class:`Component` ``parameters``, the system's
-    ``connector_values``); :class:`ConfigError` for what is not supported."""
+    """The system structure of the package ``archive`` (the file ``file``), flattened (see the
+    module docstring), every parameter binding resolved into start values (:class:`Component`
+    ``parameters``, with the values system connectors give the inputs they drive; the top
+    system's ``connector_values``); :class:`ConfigError` for what is not supported."""
     return _Reader(archive, file).structure()
