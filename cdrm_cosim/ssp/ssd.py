@@ -153,6 +153,11 @@ class _Link:
     at: str
 
 
+def _block_name(path: tuple[str, ...]) -> str | None:
+    """The block of the component at ``path`` (``S_T_comp``); None for the top system."""
+    return "_".join(path) or None
+
+
 # --------------------------------------------------------------------------- units
 
 #: the SI units as exponents of SSP's base units (kg, m, s, A, K, mol, cd, rad)
@@ -376,7 +381,7 @@ class _Reader:
             raise self.fail(at, f"component type {element.get('type')!r} is not supported (FMUs only: {FMU_TYPE})")
         if element.get("implementation", "any") == "ModelExchange":
             raise self.fail(at, "implementation 'ModelExchange' is not supported (co-simulation FMUs)")
-        block = "_".join(path)
+        block = _block_name(path)
         clash = next((c.path for c in self.components if c.name == block), None)
         if clash is not None:
             raise self.fail(at, f"its block name {block!r} (a sub-system's component is named SYSTEM_COMPONENT) is "
@@ -476,8 +481,8 @@ class _Reader:
                                     "through an ssc:LinearTransformation)")
             if type_ not in ("Real", ""):
                 raise self.fail(at, f"ssc:LinearTransformation on a {type_} connector is not supported (Real only)")
-            factor = self.value("Real", child.get("factor", "1"), f"{at}: ssc:LinearTransformation factor")
-            offset = self.value("Real", child.get("offset", "0"), f"{at}: ssc:LinearTransformation offset")
+            factor = self.value("Real", child.get("factor", "1"), at)
+            offset = self.value("Real", child.get("offset", "0"), at)
         return factor, offset
 
     def label(self, endpoint: _Endpoint) -> str:
@@ -487,20 +492,20 @@ class _Reader:
     def resolved(self) -> tuple[Connection, ...]:
         """The connections into component connectors and the top system's connectors, each
         traced back through the sub-systems' connectors to a component or top-system connector
-        (the transformations on the way composed); a sub-system connector that only a value
-        drives gives that value to what it reaches, as a top-system connector's value does."""
+        (the transformations on the way composed). A connector with a value (a sub-system's
+        without a driver, or the top system's) gives it, transformed, as the start value of the
+        component inputs it reaches."""
         found = []
         for end, link in self.drivers.items():
             if end[0] and end[0] not in self.component_connectors:
                 continue  # a sub-system's connector: passed through
             source, factor, offset = self.traced(end, link)
             value = self.values.get(source)
-            if end[0] and value is not None:  # (the system's bindings win over the components' own)
-                self.parameters["_".join(end[0])][end[1]] = value if (factor, offset) == (1.0, 0.0) \
-                    else factor * value + offset
+            if end[0] and value is not None:  # a connector's value wins over the bindings of what it drives
+                transformed = value if (factor, offset) == (1.0, 0.0) else factor * value + offset
+                self.parameters[_block_name(end[0])][end[1]] = transformed
             if source[0] in self.component_connectors or not source[0]:
-                found.append(Connection("_".join(source[0]) or None, source[1], "_".join(end[0]) or None, end[1],
-                                        factor, offset))
+                found.append(Connection(_block_name(source[0]), source[1], _block_name(end[0]), end[1], factor, offset))
         return tuple(found)
 
     def traced(self, end: _Endpoint, link: _Link) -> tuple[_Endpoint, float, float]:
