@@ -340,3 +340,14 @@ def test_the_linear_block_applies_factor_and_offset_per_element():
     block.inputs["u"][:] = [1.25, 4.0]
     block.step(0.0, 1e-3)
     np.testing.assert_array_equal(block.outputs["y"], [3.0, -11.5])
+
+
+def test_transformed_connections_refuse_gauss_seidel(three_plants, tmp_path):
+    """Under Gauss-Seidel a plain connection reads the fresh output of a source stepped before
+    in the tick; the linear block reads the value published at t: refused, not run otherwise."""
+    _edited(three_plants[0], tmp_path / "linear.ssp", 'endElement="c" endConnector="force" />',
+            f'endElement="c" endConnector="force">{LINEAR}</ssd:Connection>')
+    experiment = tmp_path / "gs.toml"
+    experiment.write_text('ssp = "linear.ssp"\n\n[experiment]\ncoupling = "gauss-seidel"\n')
+    _one_line_error(_in_process("run", experiment, "--out", tmp_path / "r"), "gs.toml: experiment.coupling",
+                    "'gauss-seidel' with the transformed connections of linear.ssp (c_force_linear) is not supported")

@@ -126,17 +126,18 @@ def _connections(structure: SystemStructure, ports: dict[str, dict], periods: di
         if all((c.factor, c.offset) == (1.0, 0.0) for c in elements):
             connections.append(f"{source}.{source_port} -> {target}.{target_port}")
             continue
-        name = _linear_name(target, target_port, ports, elements[0], ssp)
+        name = _linear_name(target, target_port, set(ports) | set(linear), elements[0], ssp)
         linear[name] = {"type": "linear", "period": periods[target],
                         "params": {"factor": [c.factor for c in elements], "offset": [c.offset for c in elements]}}
         connections += [f"{source}.{source_port} -> {name}.u", f"{name}.y -> {target}.{target_port}"]
     return connections, linear
 
 
-def _linear_name(target: str, port: str, ports: dict[str, dict], connection: Connection, ssp: Path) -> str:
-    """The name of the ``linear`` block of a transformed connection into ``target.port``."""
+def _linear_name(target: str, port: str, taken: set[str], connection: Connection, ssp: Path) -> str:
+    """The name of the ``linear`` block of a transformed connection into ``target.port``; not
+    one of the ``taken`` block names."""
     name = re.sub(r"[^A-Za-z0-9_-]", "_", f"{target}_{port}_linear")
-    reason = valid_name(name) or ("is the name of a component" if name in ports else None)
+    reason = valid_name(name) or ("is the name of another block" if name in taken else None)
     if reason:
         raise ConfigError(ssp, f"{SSD_NAME}: ssd:Connection {connection.start_element}.{connection.start_connector} -> "
                                f"{connection.end_element}.{connection.end_connector}",
@@ -220,6 +221,11 @@ def ssp_table(table: dict, path: Path) -> dict:
         raise ConfigError(ssp, f"{SSD_NAME}: ssd:DefaultExperiment",
                           f"no stopTime: give [experiment] duration in an experiment file with ssp = \"{ssp.name}\"")
     connections, linear = _connections(structure, ports, {name: spec["period"] for name, spec in blocks.items()}, ssp)
+    if linear and experiment.get("coupling") == "gauss-seidel":
+        raise ConfigError(path, "experiment.coupling", f"'gauss-seidel' with the transformed connections of {ssp.name} "
+                                                       f"({', '.join(linear)}) is not supported: their linear blocks "
+                                                       "read the values published at t, a plain connection the fresh "
+                                                       "ones (use 'jacobi')")
     rest = {key: value for key, value in table.items() if key != "ssp"}
     return deep_merge(rest, {"experiment": {**defaults, **experiment}, "blocks": deep_merge({**blocks, **linear}, given),
                              "connections": connections + list(table.get("connections", []))})
