@@ -67,6 +67,11 @@ def _where(component: Component) -> str:
     return f"{SSD_NAME}: ssd:Component {component.path or component.name!r}"
 
 
+def _connection_where(c: Connection) -> str:
+    """A connection as messages name it (between the blocks its ends belong to)."""
+    return f"{SSD_NAME}: ssd:Connection {c.start_element}.{c.start_connector} -> {c.end_element}.{c.end_connector}"
+
+
 def _variables(component: Component, fmu: Path, ssp: Path) -> list:
     """The model variables of a component's FMU."""
     try:
@@ -100,7 +105,7 @@ def _connections(structure: SystemStructure, ports: dict[str, dict], periods: di
     for c in structure.connections:
         if c.start_element is None or c.end_element is None:
             continue
-        where = f"{SSD_NAME}: ssd:Connection {c.start_element}.{c.start_connector} -> {c.end_element}.{c.end_connector}"
+        where = _connection_where(c)
         ends = []
         for element, connector, kind in ((c.start_element, c.start_connector, "output"),
                                          (c.end_element, c.end_connector, "input")):
@@ -117,9 +122,7 @@ def _connections(structure: SystemStructure, ports: dict[str, dict], periods: di
     for (source, source_port, target, target_port), pairs in groups.items():
         n, m = pairs[0][2], pairs[0][3]
         if n != m or sorted((i, j) for i, j, *_rest in pairs) != [(k, k) for k in range(n)]:
-            c = pairs[0][4]
-            raise ConfigError(ssp, f"{SSD_NAME}: ssd:Connection {c.start_element}.{c.start_connector} -> "
-                                   f"{c.end_element}.{c.end_connector}",
+            raise ConfigError(ssp, _connection_where(pairs[0][4]),
                               f"joins part of the port {source}.{source_port} ({n} elements) to {target}.{target_port} "
                               f"({m}); supported: every element k to element k of ports of one size")
         elements = [c for _i, _j, _n, _m, c in sorted(pairs, key=lambda pair: pair[1])]
@@ -139,8 +142,7 @@ def _linear_name(target: str, port: str, taken: set[str], connection: Connection
     name = re.sub(r"[^A-Za-z0-9_-]", "_", f"{target}_{port}_linear")
     reason = valid_name(name) or ("is the name of another block" if name in taken else None)
     if reason:
-        raise ConfigError(ssp, f"{SSD_NAME}: ssd:Connection {connection.start_element}.{connection.start_connector} -> "
-                               f"{connection.end_element}.{connection.end_connector}",
+        raise ConfigError(ssp, _connection_where(connection),
                           f"the block {name!r} of its ssc:LinearTransformation: {reason}")
     return name
 
@@ -227,5 +229,6 @@ def ssp_table(table: dict, path: Path) -> dict:
                                                        "read the values published at t, a plain connection the fresh "
                                                        "ones (use 'jacobi')")
     rest = {key: value for key, value in table.items() if key != "ssp"}
-    return deep_merge(rest, {"experiment": {**defaults, **experiment}, "blocks": deep_merge({**blocks, **linear}, given),
+    return deep_merge(rest, {"experiment": {**defaults, **experiment},
+                             "blocks": deep_merge({**blocks, **linear}, given),
                              "connections": connections + list(table.get("connections", []))})

@@ -11,10 +11,11 @@ flat: each FMU component inside the sub-system ``S`` is the component ``S_comp``
 through a sub-system's connectors (at any depth, fanning out) is the connection from the
 component that drives it to each component it reaches, an ``ssc:LinearTransformation`` on the
 way gives the connection its factor and offset, and a sub-system's bindings reach its
-components and connectors (an outer system's over an inner one's). Step sizes travel in the Open Simulation Platform's annotations
-(``com.opensimulationplatform``: ``osp:StepSizeHint`` per component, ``osp:FixedStepAlgorithm
-baseStepSize`` in the default experiment), which libcosim reads; SSP 1.0 itself has no place for
-them. OMSimulator's ``oms:FixedStepMaster stepSize`` is read as the base step too.
+components and connectors (an outer system's over an inner one's). Step sizes travel in the
+Open Simulation Platform's annotations (``com.opensimulationplatform``: ``osp:StepSizeHint`` per
+component, ``osp:FixedStepAlgorithm baseStepSize`` in the default experiment), which libcosim
+reads; SSP 1.0 itself has no place for them. OMSimulator's ``oms:FixedStepMaster stepSize`` is
+read as the base step too.
 """
 
 from __future__ import annotations
@@ -485,7 +486,8 @@ class _Reader:
             offset = self.value("Real", child.get("offset", "0"), at)
         return factor, offset
 
-    def label(self, endpoint: _Endpoint) -> str:
+    @staticmethod
+    def label(endpoint: _Endpoint) -> str:
         """An endpoint as the ssd names it: ``S.comp.u``, ``S.u``, or the top system's ``u``."""
         return ".".join(endpoint[0] + (endpoint[1],))
 
