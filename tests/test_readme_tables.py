@@ -4,8 +4,10 @@ temporary folder without figures, and every cell of the table is compared with t
 metrics of those runs (:func:`cdrm_cosim.reporting.report.loop_metrics`, the numbers of
 ``report_metrics.json``) to the cell's printed digit: a cell ``1.66e-4`` holds for a metric
 in [1.655e-4, 1.665e-4], a whole number ``0`` only for exactly 0, ``–`` only for no value.
-Speeds (real-time factors) depend on the machine and are not compared. All four tables run
-in about 15 s of a warm machine's time."""
+Speeds (real-time factors) depend on the machine and are not compared. The CDRM, KNTU and LCDR
+tables run by default (about 15 s warm; their loops are compiled for other tests too); the
+generic robots' table, twelve runs at two levels whose loops a cold machine compiles for this
+test alone (about 30 s cold, 8 s warm), is a slow case: ``pytest -m slow tests/test_readme_tables.py``."""
 
 from __future__ import annotations
 
@@ -174,6 +176,7 @@ def test_readme_results_table_is_what_its_command_gives(family, tmp_path):
     assert mismatches(table, SPECS[family], run_printed(table.command, tmp_path)) == []
 
 
+@pytest.mark.slow
 def test_readme_generic_table_is_what_its_command_gives(tmp_path):
     table = _table("robot")
     levels = {"ideal-cable": run_printed(table.command, tmp_path / "ideal-cable", "ideal-cable"),
