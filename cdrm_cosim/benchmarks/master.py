@@ -104,7 +104,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                     "VanDerPol and BouncingBall from (cmake, FMI 2.0)")
     parser.add_argument("--fmu", type=Path, action="append", default=[], help="a foreign FMI 2.0 CS FMU to time "
                                                                               "(repeatable; instead of --source)")
-    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per foreign-FMU measurement (default 10)")
+    parser.add_argument("--seconds", type=float, default=100.0, help="simulated seconds per foreign-FMU measurement (default 100: 100 000 steps, a few ms of the compiled loop, long enough to time)")
     parser.add_argument("--loop-seconds", type=float, default=2.0, help="simulated seconds per closed-loop measurement (default 2)")
     parser.add_argument("--repeat", type=int, default=5, help="repetitions; the best is reported (default 5)")
     parser.add_argument("--no-loops", action="store_true", help="only the foreign FMUs")
