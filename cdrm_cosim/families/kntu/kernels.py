@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
-from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into, solve3
+from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into, gram_entry, solve3_scalars
 
 _JIT = dict(cache=True, fastmath=False, error_model="numpy")
 
@@ -74,20 +74,22 @@ def adaptive_step(x, xd, x_d, xd_d, xdd_d, gains, gravity, a_hat, dt, out, a_use
 @njit(**_JIT)
 def pose_rate_into(x, lengths, rates, b, geometry, jacobian_t, out):
     """ẋ = J⁺ L̇ = (JᵀJ)⁻¹ Jᵀ L̇ (least squares over the 4 cables) into ``out``; J from the pose,
-    the measured lengths and b; ``jacobian_t`` is scratch (3 × 4)."""
+    the measured lengths and b; ``jacobian_t`` is scratch (3 × 4); nothing is allocated."""
     jacobian_transpose_into(x, lengths, b, geometry, jacobian_t)
-    normal = np.empty((3, 3))
-    projected = np.empty(3)
-    for r in range(3):
-        projected[r] = 0.0
-        for i in range(4):
-            projected[r] += jacobian_t[r, i] * rates[i]
-        for c in range(3):
-            value = 0.0
-            for i in range(4):
-                value += jacobian_t[r, i] * jacobian_t[c, i]
-            normal[r, c] = value
-    solve3(normal, projected, out)
+    out[0], out[1], out[2] = solve3_scalars(
+        gram_entry(jacobian_t, 0, 0), gram_entry(jacobian_t, 0, 1), gram_entry(jacobian_t, 0, 2),
+        gram_entry(jacobian_t, 1, 0), gram_entry(jacobian_t, 1, 1), gram_entry(jacobian_t, 1, 2),
+        gram_entry(jacobian_t, 2, 0), gram_entry(jacobian_t, 2, 1), gram_entry(jacobian_t, 2, 2),
+        _projected(jacobian_t, rates, 0), _projected(jacobian_t, rates, 1), _projected(jacobian_t, rates, 2))
+
+
+@njit(**_JIT)
+def _projected(jacobian_t, rates, r):
+    """(Jᵀ L̇)[r], summed over the cables in order."""
+    value = 0.0
+    for i in range(4):
+        value += jacobian_t[r, i] * rates[i]
+    return value
 
 
 @njit(**_JIT)
