@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from cdrm_cosim.cable.one_redundancy import allocate_one_redundancy_into, gram_entry, solve3_scalars
