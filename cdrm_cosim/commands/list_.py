@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import shutil
 import textwrap
-from pathlib import Path
 
 from cdrm_cosim.blocks import registered_block_types
 from cdrm_cosim.commands._experiment_args import EXPERIMENTS_DIR
