@@ -65,8 +65,8 @@ def allocate_one_redundancy_into(structure, force, t_min, t_max, tension, intern
     """t and Q = α n into ``tension`` and ``internal`` (N), each cable within its own
     [``t_min[i]``, ``t_max[i]``] (N); returns 0 when feasible, else 1. The two output arrays
     hold the work on the way (``internal`` the unit null vector n, ``tension`` t̄); for 3 rows
-    nothing is allocated (about 0.15 µs a call; the n × n minors and solve of other sizes
-    allocate)."""
+    (the per-tick planar case) nothing is allocated, the n × n minors and solve of other sizes
+    allocate theirs."""
     n, c = structure.shape
     null, t0 = internal, tension
     if n == 3:
