@@ -15,7 +15,22 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from cdrm_cosim.blocks.compiled import CompiledStep
 from plant_models.datafiles import ParameterError
+
+
+class KernelStep:
+    """For a generic block whose step is one numba kernel call: ``initialize`` sets
+    ``self._compiled`` (the kernel and its arrays), and both tick loops run that call, the
+    Python loop through :meth:`step`, the compiled loop through :meth:`compiled_step`."""
+
+    _compiled: CompiledStep
+
+    def step(self, t: float, dt: float) -> None:
+        self._compiled.kernel(*self._compiled.args)
+
+    def compiled_step(self) -> CompiledStep:
+        return self._compiled
 
 
 def element_count(params: Any, names: Iterable[str], size: int | None = None) -> int:

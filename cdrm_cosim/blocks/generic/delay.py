@@ -5,14 +5,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
+from numba import njit
+
 from cdrm_cosim.blocks.base import Port
-from cdrm_cosim.blocks.generic._common import broadcast, element_count
+from cdrm_cosim.blocks.compiled import CompiledStep
+from cdrm_cosim.blocks.generic._common import KernelStep, broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from plant_models.datafiles import checked, positive
 
 
 @register_block("unit_delay")
-class UnitDelay(PythonBlock):
+class UnitDelay(KernelStep, PythonBlock):
     """y(t_0) = initial; the step at t outputs y(t + dt) = u(t). Not feed-through, so a loop of
     feed-through blocks closed through it is no algebraic loop. ``initial`` has 1 entry
     (broadcast) or n; n = ``size`` or len(initial)."""
@@ -33,6 +36,11 @@ class UnitDelay(PythonBlock):
 
     def initialize(self, t0: float) -> None:
         self.outputs["y"][:] = broadcast(self.params.initial, self.outputs["y"].size)
+        self._compiled = CompiledStep(copy_into, (self.inputs["u"], self.outputs["y"]))
 
-    def step(self, t: float, dt: float) -> None:
-        self.outputs["y"][:] = self.inputs["u"]
+
+@njit(cache=True)
+def copy_into(u, y):
+    """y = u element by element."""
+    for i in range(u.shape[0]):
+        y[i] = u[i]

@@ -359,7 +359,7 @@ def _elementwise(n: int, parameters, outputs_c: str, update_c: str = "", states=
 
 
 def _quantize(value: str) -> str:
-    """:func:`~cdrm_cosim.blocks.generic.measurement.quantize` of ``value`` (resolution P_resolution)."""
+    """The quantizer kernel's rounding (``measurement._quantized``) of ``value`` (resolution P_resolution)."""
     return f"floor({value} / P_resolution_AT(i) + 0.5) * P_resolution_AT(i)"
 
 
@@ -376,7 +376,7 @@ def _ring(n: int, periods: int, initial: tuple[float, ...]):
             (Signal("head", 1, description="row of the oldest sample"), (0.0,))]
 
 
-#: the ring's push (the Python blocks' ``_RingBuffer.push``), ``N`` periods
+#: the ring's push (the blocks' kernel ``measurement._delayed_into``), ``N`` periods
 _PUSH = ("for (int i = 0; i < {n}; ++i) X_ring_AT((int)X_head * {n} + i) = U_u_AT(i);\n"
          "X_head = fmod(X_head + 1.0, {N}.0);")
 

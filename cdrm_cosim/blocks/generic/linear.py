@@ -6,16 +6,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Optional
 
-import numpy as np
+from numba import njit
 
 from cdrm_cosim.blocks.base import Port
-from cdrm_cosim.blocks.generic._common import broadcast, element_count
+from cdrm_cosim.blocks.compiled import CompiledStep
+from cdrm_cosim.blocks.generic._common import KernelStep, broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from plant_models.datafiles import checked, positive
 
 
 @register_block("linear")
-class Linear(PythonBlock):
+class Linear(KernelStep, PythonBlock):
     """y = factor · u + offset element-wise (feed-through: y at t from u at t, so a connection
     through it delivers at the same communication point as a direct one). ``factor`` and
     ``offset`` are lists of 1 entry (broadcast) or n; n = ``size`` or the longer list."""
@@ -36,6 +37,12 @@ class Linear(PythonBlock):
         self._factor, self._offset = broadcast(self.params.factor, n), broadcast(self.params.offset, n)
         return (Port("u", n),), (Port("y", n, description="factor u + offset"),)
 
-    def step(self, t: float, dt: float) -> None:
-        np.multiply(self.inputs["u"], self._factor, out=self.outputs["y"])
-        self.outputs["y"] += self._offset
+    def initialize(self, t0: float) -> None:
+        self._compiled = CompiledStep(_linear_into, (self.inputs["u"], self._factor, self._offset, self.outputs["y"]))
+
+
+@njit(cache=True)
+def _linear_into(u, factor, offset, y):
+    """y = factor · u + offset element by element (the product rounded, then the sum)."""
+    for i in range(u.shape[0]):
+        y[i] = u[i] * factor[i] + offset[i]

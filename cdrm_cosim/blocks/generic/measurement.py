@@ -12,17 +12,46 @@ from numba import njit
 
 from cdrm_cosim.blocks.base import Port
 from cdrm_cosim.blocks.compiled import CompiledStep
-from cdrm_cosim.blocks.generic._common import broadcast, element_count
+from cdrm_cosim.blocks.generic._common import KernelStep, broadcast, element_count
 from cdrm_cosim.blocks.python_block import PythonBlock, register_block
 from plant_models.datafiles import checked, non_negative, positive
 
 
-def quantize(u: np.ndarray, resolution: np.ndarray, out: np.ndarray) -> None:
-    """out = resolution·⌊u/resolution + 1/2⌋: the nearest multiple, ties rounded up."""
-    np.divide(u, resolution, out=out)
-    out += 0.5
-    np.floor(out, out=out)
-    out *= resolution
+@njit(cache=True)
+def _quantized(value, resolution):
+    """resolution·⌊value/resolution + 1/2⌋: the nearest multiple, ties rounded up."""
+    return np.floor(value / resolution + 0.5) * resolution
+
+
+@njit(cache=True)
+def _delayed_into(u, ring, head, periods, out):
+    """A pure delay of ``periods`` steps: u into the ring (its rows the last ``periods``
+    samples, the next row to write ``head[0]``) and into ``out`` the sample from ``periods``
+    steps ago (u itself for 0 periods)."""
+    if periods == 0:
+        for i in range(u.shape[0]):
+            out[i] = u[i]
+        return
+    for i in range(u.shape[0]):
+        ring[head[0], i] = u[i]
+    head[0] = (head[0] + 1) % periods
+    for i in range(u.shape[0]):
+        out[i] = ring[head[0], i]
+
+
+@njit(cache=True)
+def _quantizer_step(u, resolution, y):
+    for i in range(u.shape[0]):
+        y[i] = _quantized(u[i], resolution[i])
+
+
+@njit(cache=True)
+def _sample_hold_step(u, count, decimation, y):
+    """y = u at every ``decimation``-th step (``count[0]`` steps since the last sample), else held."""
+    if count[0] == 0:
+        for i in range(u.shape[0]):
+            y[i] = u[i]
+    count[0] = (count[0] + 1) % decimation
 
 
 class _ElementwiseBlock(PythonBlock):
@@ -36,26 +65,8 @@ class _ElementwiseBlock(PythonBlock):
         return (Port("u", n, description="true value"),), (Port("y", n, description="measured value"),)
 
 
-class _RingBuffer:
-    """Pure delay of ``periods`` steps: ``push(u)`` returns u from ``periods`` steps earlier
-    (``initial`` until then); ``periods`` = 0 returns u."""
-
-    def __init__(self, periods: int, initial: np.ndarray):
-        self.periods = periods
-        self.buffer = np.tile(initial, (max(periods, 1), 1))
-        self.head = 0
-
-    def push(self, u: np.ndarray, out: np.ndarray) -> None:
-        if self.periods == 0:
-            out[:] = u
-            return
-        self.buffer[self.head] = u
-        self.head = (self.head + 1) % self.periods
-        out[:] = self.buffer[self.head]
-
-
 @register_block("quantizer")
-class Quantizer(_ElementwiseBlock):
+class Quantizer(KernelStep, _ElementwiseBlock):
     """y = q·⌊u/q + 1/2⌋, q = ``resolution`` > 0 (units of u): the nearest multiple of q, ties
     rounded towards +∞. Feed-through."""
 
@@ -72,9 +83,7 @@ class Quantizer(_ElementwiseBlock):
 
     def initialize(self, t0: float) -> None:
         self._resolution = broadcast(self.params.resolution, self.size)
-
-    def step(self, t: float, dt: float) -> None:
-        quantize(self.inputs["u"], self._resolution, self.outputs["y"])
+        self._compiled = CompiledStep(_quantizer_step, (self.inputs["u"], self._resolution, self.outputs["y"]))
 
 
 @register_block("noise")
@@ -107,7 +116,7 @@ class Noise(_ElementwiseBlock):
 
 
 @register_block("latency")
-class Latency(_ElementwiseBlock):
+class Latency(KernelStep, _ElementwiseBlock):
     """Pure delay of N = ``periods`` of the block's own periods: y(t) = u(t - N dt), ``initial``
     for t < t0 + N dt (ring buffer of N samples). N = 1 is ``unit_delay``. Feed-through only
     when N = 0 (then y = u); otherwise the step at t outputs y(t + dt) = u(t - (N - 1) dt)."""
@@ -129,15 +138,13 @@ class Latency(_ElementwiseBlock):
 
     def initialize(self, t0: float) -> None:
         initial = broadcast(self.params.initial, self.size)
-        self._ring = _RingBuffer(self.params.periods, initial)
         self.outputs["y"][:] = initial
-
-    def step(self, t: float, dt: float) -> None:
-        self._ring.push(self.inputs["u"], self.outputs["y"])
+        self._compiled = CompiledStep(_delayed_into, (self.inputs["u"], np.tile(initial, (max(self.params.periods, 1), 1)),
+                                                      np.zeros(1, dtype=np.int64), self.params.periods, self.outputs["y"]))
 
 
 @register_block("sample_hold")
-class SampleHold(_ElementwiseBlock):
+class SampleHold(KernelStep, _ElementwiseBlock):
     """Sample-and-hold at a lower rate: at its k-th step (k = 0, 1, …) y = u if k mod M = 0
     (M = ``decimation``), else y keeps its value; so y changes every M periods. ``initial`` is
     the output before the first step. Feed-through."""
@@ -155,17 +162,13 @@ class SampleHold(_ElementwiseBlock):
     feedthrough = True
 
     def initialize(self, t0: float) -> None:
-        self._count = 0
         self.outputs["y"][:] = broadcast(self.params.initial, self.size)
-
-    def step(self, t: float, dt: float) -> None:
-        if self._count == 0:
-            self.outputs["y"][:] = self.inputs["u"]
-        self._count = (self._count + 1) % self.params.decimation
+        self._compiled = CompiledStep(_sample_hold_step, (self.inputs["u"], np.zeros(1, dtype=np.int64),
+                                                          self.params.decimation, self.outputs["y"]))
 
 
 @register_block("sensor")
-class Sensor(_ElementwiseBlock):
+class Sensor(KernelStep, _ElementwiseBlock):
     """Composite sensor: latency of N = ``latency`` periods → additive noise σ = ``std``
     (PCG64(seed)) → quantizer of ``resolution`` (omitted: no quantization), each as the
     corresponding single block: y = Q(u(t - N dt) + σ w). Output ``initial`` at t0 (and the
@@ -204,28 +207,13 @@ class Sensor(_ElementwiseBlock):
             self.inputs["u"], self._ring, self._head, p.latency, self._rng, self._std, self._delayed,
             self._resolution, p.resolution is not None, self.outputs["y"]))
 
-    def step(self, t: float, dt: float) -> None:
-        _sensor_step(*self._compiled.args)
-
-    def compiled_step(self) -> CompiledStep:
-        return self._compiled
-
 
 @njit(cache=True)
 def _sensor_step(u, ring, head, latency, rng, std, delayed, resolution, quantized, y):
-    """One sensor step: u into the ring of ``latency`` samples (head in ``head[0]``) and the
-    sample from ``latency`` steps ago out (u itself without latency), plus σ w (w drawn from
-    ``rng``, n per step, as numpy draws them), quantized as :func:`quantize` does."""
-    if latency == 0:
-        delayed[:] = u
-    else:
-        ring[head[0]] = u
-        head[0] = (head[0] + 1) % latency
-        delayed[:] = ring[head[0]]
+    """One sensor step: u delayed by ``latency`` samples (:func:`_delayed_into`), plus σ w (w
+    drawn from ``rng``, n per step, as numpy draws them), quantized as the quantizer does."""
+    _delayed_into(u, ring, head, latency, delayed)
     w = rng.standard_normal(u.shape[0])
     for i in range(u.shape[0]):
         delayed[i] += std[i] * w[i]
-        if quantized:
-            y[i] = np.floor(delayed[i] / resolution[i] + 0.5) * resolution[i]
-        else:
-            y[i] = delayed[i]
+        y[i] = _quantized(delayed[i], resolution[i]) if quantized else delayed[i]
