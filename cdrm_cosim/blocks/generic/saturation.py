@@ -19,7 +19,8 @@ from plant_models.datafiles import checked, positive
 @register_block("saturation")
 class Saturation(KernelStep, PythonBlock):
     """y = min(max(u, lower), upper) element-wise (feed-through). ``lower`` ≤ ``upper`` are
-    lists of 1 entry (broadcast) or n; n = ``size`` or the longer list; ±inf allowed (TOML inf)."""
+    lists of 1 entry (broadcast) or n; n = ``size`` or the longer list; a bound left out is none
+    (a TOML inf is refused: parameters are finite)."""
 
     @dataclass(frozen=True)
     class Parameters:
