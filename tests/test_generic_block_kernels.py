@@ -1,7 +1,7 @@
 """The generic blocks whose step is one numba kernel (saturation, linear, unit_delay, quantizer,
-latency, sample_hold; the sensor shares their delay and rounding): each block stepped through
+noise, latency, sample_hold; the sensor shares their delay and rounding): each block stepped through
 its kernel gives bit for bit what numpy's own operations give for the same inputs (``np.clip``,
-``u * factor + offset``, ``resolution * floor(u / resolution + 0.5)``, a ring of past samples,
+``u * factor + offset``, σ times numpy's normal draws plus u, ``resolution * floor(u / resolution + 0.5)``, a ring of past samples,
 a sample every M steps), including the edge values where implementations part (±0.0 against a
 bound of the other sign, NaN, ±inf, values equal to a bound); and a loop made of them runs in
 the compiled tick loop with no step called back into Python, byte-identical to the Python loop."""
@@ -74,6 +74,19 @@ def test_quantizer_is_numpys_rounding():
     assert _bitwise(_stepped(_block("quantizer", {"resolution": resolution}), inputs), expected)
 
 
+def test_noise_is_numpys_draws_times_std_plus_u():
+    """The kernel draws from the block's own PCG64 generator as numpy's ``standard_normal``
+    does (n per step, element order): y = σ w + u against a generator of the same seed."""
+    std, seed = [0.5, 0.0, 2.0], 11
+    inputs = _inputs(3, 3000, 6)
+    rng, w = np.random.Generator(np.random.PCG64(seed)), np.zeros(3)
+    expected = []
+    for u in inputs:
+        rng.standard_normal(out=w)
+        expected.append(np.add(np.multiply(std, w), u))
+    assert _bitwise(_stepped(_block("noise", {"std": std, "seed": seed}), inputs), np.array(expected))
+
+
 @pytest.mark.parametrize("periods", [0, 1, 3])
 def test_latency_returns_the_sample_from_n_steps_ago(periods):
     """The step at t outputs y(t + dt) = u(t − (N − 1) dt): after step k, u_(k−N+1)."""
@@ -99,13 +112,13 @@ def test_sample_hold_takes_every_mth_sample(decimation):
     assert _bitwise(_stepped(_block("sample_hold", {"decimation": decimation, "initial": [7.0], "size": 2}), inputs), expected)
 
 
-def test_a_loop_of_these_blocks_runs_compiled_with_no_callback(tmp_path):
-    """A sinusoid through linear → latency → sample_hold → quantizer → saturation → unit_delay:
+def test_a_loop_of_these_blocks_runs_compiled_with_no_call_back(tmp_path):
+    """A sinusoid through linear → noise → latency → sample_hold → quantizer → saturation → unit_delay:
     every step compiled (the compiled loop calls nothing back), and the results the Python
     loop's, byte for byte."""
     experiment = tmp_path / "chain.toml"
     experiment.write_text('''
-connections = ["source.q -> gain.u", "gain.y -> late.u", "late.y -> hold.u", "hold.y -> steps.u",
+connections = ["source.q -> gain.u", "gain.y -> noisy.u", "noisy.y -> late.u", "late.y -> hold.u", "hold.y -> steps.u",
                "steps.y -> clip.u", "clip.y -> delay.u"]
 [experiment]
 name = "chain"
@@ -118,6 +131,10 @@ params = { amplitude = [1.0, 2.0], frequency = [3.0, 5.0] }
 type = "linear"
 period = 0.001
 params = { factor = [2.0, -1.5], offset = [0.1, 0.0] }
+[blocks.noisy]
+type = "noise"
+period = 0.001
+params = { std = [0.05, 0.1], seed = 3 }
 [blocks.late]
 type = "latency"
 period = 0.001
@@ -139,7 +156,7 @@ type = "unit_delay"
 period = 0.001
 params = { initial = [0.0], size = 2 }
 [outputs]
-signals = ["gain.y", "late.y", "hold.y", "steps.y", "clip.y", "delay.y"]
+signals = ["gain.y", "noisy.y", "late.y", "hold.y", "steps.y", "clip.y", "delay.y"]
 ''')
     from cdrm_cosim.loading.experiment import load_experiment
 

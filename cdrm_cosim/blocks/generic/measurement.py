@@ -40,6 +40,14 @@ def _delayed_into(u, ring, head, periods, out):
 
 
 @njit(cache=True)
+def _noise_step(u, rng, std, y):
+    """y = σ w + u, w drawn from ``rng`` (n per step, as numpy draws them)."""
+    w = rng.standard_normal(u.shape[0])
+    for i in range(u.shape[0]):
+        y[i] = std[i] * w[i] + u[i]
+
+
+@njit(cache=True)
 def _quantizer_step(u, resolution, y):
     for i in range(u.shape[0]):
         y[i] = _quantized(u[i], resolution[i])
@@ -87,7 +95,7 @@ class Quantizer(KernelStep, _ElementwiseBlock):
 
 
 @register_block("noise")
-class Noise(_ElementwiseBlock):
+class Noise(KernelStep, _ElementwiseBlock):
     """y = u + σ w, w ~ N(0, 1) independent per element and step, σ = ``std`` ≥ 0 (units of u).
     w comes from ``numpy.random.Generator(PCG64(seed))`` re-created at ``initialize``: the same
     seed gives the same sequence (n draws per step, element order). Feed-through."""
@@ -107,12 +115,7 @@ class Noise(_ElementwiseBlock):
     def initialize(self, t0: float) -> None:
         self._std = broadcast(self.params.std, self.size)
         self._rng = np.random.Generator(np.random.PCG64(self.params.seed))
-        self._w = np.zeros(self.size)
-
-    def step(self, t: float, dt: float) -> None:
-        self._rng.standard_normal(out=self._w)
-        np.multiply(self._std, self._w, out=self.outputs["y"])
-        self.outputs["y"] += self.inputs["u"]
+        self._compiled = CompiledStep(_noise_step, (self.inputs["u"], self._rng, self._std, self.outputs["y"]))
 
 
 @register_block("latency")
